@@ -1,0 +1,74 @@
+"""crawler_env: limit cycles of dynamic crawlers with prescribed shape, and Gymnasium envs.
+
+The dynamics library (schedules, friction laws, models, solver, limit cycles) follows
+Gidoni, Margheri & Rebelo (2022), "Limit cycles for dynamic crawling locomotors with
+periodic prescribed shape". ``import crawler_env`` does not import torch.
+"""
+
+from .friction import (
+    FrictionLaw,
+    StribeckTable,
+    anisotropic_dry,
+    anisotropic_viscous,
+    bingham,
+    dry,
+    frictionless,
+    stribeck,
+    viscous,
+)
+from .limit_cycle import (
+    ConvergenceReport,
+    Cycle,
+    CycleProfile,
+    LimitCycle,
+    LimitCycleBatch,
+    Tolerances,
+    converge,
+    limit_cycle,
+    limit_cycles,
+)
+from .models import DEFAULT_STEPS, GRAVITY, ContinuousCrawler, DiscreteCrawler
+from .sampled import SampledCrawler
+from .schedules import Constant, Fourier, FunctionSchedule, PiecewiseLinear, Schedule, trapezoid_wave, triangle_wave
+from .solver import PoincareResult, SolverError, Trajectory, poincare, simulate
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "FrictionLaw",
+    "StribeckTable",
+    "anisotropic_dry",
+    "anisotropic_viscous",
+    "bingham",
+    "dry",
+    "frictionless",
+    "stribeck",
+    "viscous",
+    "ConvergenceReport",
+    "Cycle",
+    "CycleProfile",
+    "LimitCycle",
+    "LimitCycleBatch",
+    "Tolerances",
+    "converge",
+    "limit_cycle",
+    "limit_cycles",
+    "DEFAULT_STEPS",
+    "GRAVITY",
+    "ContinuousCrawler",
+    "DiscreteCrawler",
+    "SampledCrawler",
+    "Constant",
+    "Fourier",
+    "FunctionSchedule",
+    "PiecewiseLinear",
+    "Schedule",
+    "trapezoid_wave",
+    "triangle_wave",
+    "PoincareResult",
+    "SolverError",
+    "Trajectory",
+    "poincare",
+    "simulate",
+    "__version__",
+]

@@ -1,0 +1,244 @@
+"""T-periodic schedules: every time-dependent input of a crawler is one of these.
+
+A schedule is a frozen dataclass with a ``period`` (seconds) and a vectorised
+``__call__(t) -> ndarray``. Constructors validate their input; ``FunctionSchedule``
+checks that a user function really is T-periodic before it is accepted.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Union
+
+import numpy as np
+
+__all__ = [
+    "Schedule",
+    "Constant",
+    "Fourier",
+    "PiecewiseLinear",
+    "FunctionSchedule",
+    "triangle_wave",
+    "trapezoid_wave",
+    "as_schedule",
+    "ScheduleLike",
+]
+
+
+def _finite(name: str, value: np.ndarray) -> np.ndarray:
+    arr = np.asarray(value, dtype=float)
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name} must be finite, got {value!r}")
+    return arr
+
+
+def _positive_period(period: float | None) -> float | None:
+    if period is None:
+        return None
+    if not np.isfinite(period) or period <= 0:
+        raise ValueError(f"period must be a positive finite number of seconds, got {period!r}")
+    return float(period)
+
+
+class Schedule:
+    """Base class of T-periodic scalar schedules ``s(t)``.
+
+    ``period`` is ``None`` for a constant (periodic with any period).
+    """
+
+    period: float | None
+
+    def __call__(self, t: np.ndarray | float) -> np.ndarray:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    @property
+    def is_constant(self) -> bool:
+        return False
+
+
+@dataclass(frozen=True)
+class Constant(Schedule):
+    """A constant schedule ``s(t) = value``."""
+
+    value: float
+    period: float | None = None
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "value", float(_finite("value", self.value)))
+
+    def __call__(self, t: np.ndarray | float) -> np.ndarray:
+        return np.full(np.shape(t), self.value)
+
+    @property
+    def is_constant(self) -> bool:
+        return True
+
+
+@dataclass(frozen=True)
+class Fourier(Schedule):
+    """``s(t) = mean + sum_k a_k cos(2 pi k t / T) + b_k sin(2 pi k t / T)``, k = 1..K.
+
+    Args:
+        period: T in seconds.
+        mean: constant term.
+        cos: cosine coefficients ``a_1..a_K``, shape (K,).
+        sin: sine coefficients ``b_1..b_K``, shape (K,) (padded with zeros to match ``cos``).
+    """
+
+    period: float
+    mean: float = 0.0
+    cos: tuple[float, ...] = ()
+    sin: tuple[float, ...] = ()
+
+    def __post_init__(self) -> None:
+        _positive_period(self.period)
+        object.__setattr__(self, "mean", float(_finite("mean", self.mean)))
+        a = tuple(float(x) for x in _finite("cos", np.atleast_1d(self.cos)).ravel()) if len(self.cos) else ()
+        b = tuple(float(x) for x in _finite("sin", np.atleast_1d(self.sin)).ravel()) if len(self.sin) else ()
+        k = max(len(a), len(b))
+        object.__setattr__(self, "cos", a + (0.0,) * (k - len(a)))
+        object.__setattr__(self, "sin", b + (0.0,) * (k - len(b)))
+
+    def __call__(self, t: np.ndarray | float) -> np.ndarray:
+        t = np.asarray(t, dtype=float)
+        out = np.full(t.shape, self.mean)
+        omega = 2.0 * np.pi / self.period
+        for k, (a, b) in enumerate(zip(self.cos, self.sin), start=1):
+            out = out + a * np.cos(k * omega * t) + b * np.sin(k * omega * t)
+        return out
+
+    def derivative(self, t: np.ndarray | float) -> np.ndarray:
+        """Time derivative ``s'(t)`` (units of s per second)."""
+        t = np.asarray(t, dtype=float)
+        out = np.zeros(t.shape)
+        omega = 2.0 * np.pi / self.period
+        for k, (a, b) in enumerate(zip(self.cos, self.sin), start=1):
+            out = out + k * omega * (-a * np.sin(k * omega * t) + b * np.cos(k * omega * t))
+        return out
+
+
+@dataclass(frozen=True)
+class PiecewiseLinear(Schedule):
+    """Periodic linear interpolation through ``(times[j], values[j])``.
+
+    ``times`` must increase strictly inside ``[0, period)``; the last knot joins the
+    first one across the period boundary, so the schedule is continuous and periodic.
+    """
+
+    period: float
+    times: tuple[float, ...]
+    values: tuple[float, ...]
+
+    def __post_init__(self) -> None:
+        _positive_period(self.period)
+        times = _finite("times", self.times).ravel()
+        values = _finite("values", self.values).ravel()
+        if times.size == 0 or times.size != values.size:
+            raise ValueError("times and values must be non-empty and of equal length")
+        if np.any(np.diff(times) <= 0) or times[0] < 0 or times[-1] >= self.period:
+            raise ValueError("times must increase strictly inside [0, period)")
+        object.__setattr__(self, "times", tuple(times.tolist()))
+        object.__setattr__(self, "values", tuple(values.tolist()))
+
+    def __call__(self, t: np.ndarray | float) -> np.ndarray:
+        tt = np.mod(np.asarray(t, dtype=float), self.period)
+        knots = np.concatenate([[self.times[-1] - self.period], self.times, [self.times[0] + self.period]])
+        vals = np.concatenate([[self.values[-1]], self.values, [self.values[0]]])
+        return np.interp(tt, knots, vals)
+
+
+def triangle_wave(period: float, low: float, high: float, rise: float = 0.5, phase: float = 0.0) -> PiecewiseLinear:
+    """A triangle wave from ``low`` (at ``phase * period``) up to ``high`` and back.
+
+    Args:
+        period: T in seconds.
+        low, high: extreme values.
+        rise: fraction of the period spent rising, in (0, 1).
+        phase: fraction of the period at which the wave sits at ``low``.
+    """
+    if not 0.0 < rise < 1.0:
+        raise ValueError(f"rise must lie in (0, 1), got {rise!r}")
+    return _periodic_knots(period, [0.0, rise], [low, high], phase)
+
+
+def trapezoid_wave(
+    period: float, low: float, high: float, rise: float = 0.25, hold_high: float = 0.25, fall: float = 0.25, phase: float = 0.0
+) -> PiecewiseLinear:
+    """A trapezoid wave: rise, hold at ``high``, fall, hold at ``low`` (fractions of T)."""
+    fractions = (rise, hold_high, fall)
+    if min(fractions) <= 0 or sum(fractions) >= 1:
+        raise ValueError("rise, hold_high and fall must be positive fractions summing below 1")
+    knots = np.cumsum([0.0, rise, hold_high, fall])
+    return _periodic_knots(period, knots.tolist(), [low, high, high, low], phase)
+
+
+def _periodic_knots(period: float, fractions: list[float], values: list[float], phase: float) -> PiecewiseLinear:
+    _positive_period(period)
+    t = np.mod((np.asarray(fractions) + phase) * period, period)
+    order = np.argsort(t)
+    return PiecewiseLinear(period, tuple(t[order]), tuple(np.asarray(values, dtype=float)[order]))
+
+
+@dataclass(frozen=True)
+class FunctionSchedule(Schedule):
+    """Any user function ``f(t)`` (vectorised over numpy arrays), checked to be T-periodic.
+
+    Raises:
+        ValueError: if ``f`` is not finite, not vectorised, or ``f(t + T) != f(t)``
+            (checked on 257 points of two periods, relative tolerance ``rtol``).
+    """
+
+    func: Callable[[np.ndarray], np.ndarray]
+    period: float
+    rtol: float = field(default=1e-9, repr=False)
+
+    def __post_init__(self) -> None:
+        _positive_period(self.period)
+        t = np.linspace(0.0, self.period, 257)
+        f0 = self._eval(t)
+        f1 = self._eval(t + self.period)
+        scale = max(1.0, float(np.max(np.abs(f0))))
+        if np.max(np.abs(f1 - f0)) > self.rtol * scale or abs(f0[-1] - f0[0]) > self.rtol * scale:
+            raise ValueError(f"schedule function {self.func!r} is not {self.period}-periodic")
+
+    def _eval(self, t: np.ndarray) -> np.ndarray:
+        out = np.asarray(self.func(t), dtype=float)
+        if out.shape != t.shape:
+            out = np.broadcast_to(out, t.shape).astype(float)
+        if not np.all(np.isfinite(out)):
+            raise ValueError(f"schedule function {self.func!r} returned non-finite values")
+        return out
+
+    def __call__(self, t: np.ndarray | float) -> np.ndarray:
+        return self._eval(np.asarray(t, dtype=float))
+
+
+ScheduleLike = Union[float, int, Schedule, Callable[[np.ndarray], np.ndarray]]
+
+
+def as_schedule(value: ScheduleLike, period: float, name: str) -> Schedule:
+    """Turn a number, a schedule or a T-periodic callable into a ``Schedule``.
+
+    Raises:
+        ValueError: naming ``name`` if the value is not finite or its period is not a
+            divisor-compatible multiple of ``period`` (the schedule must be T-periodic).
+    """
+    if isinstance(value, Schedule):
+        if value.period is not None and not _commensurate(period, value.period):
+            raise ValueError(f"{name} has period {value.period}, which does not divide the crawler period {period}")
+        return value
+    if callable(value):
+        try:
+            return FunctionSchedule(value, period)
+        except ValueError as err:
+            raise ValueError(f"{name}: {err}") from None
+    try:
+        return Constant(float(value))
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a finite number, a Schedule or a periodic function, got {value!r}") from None
+
+
+def _commensurate(period: float, sub: float) -> bool:
+    ratio = period / sub
+    return abs(ratio - round(ratio)) < 1e-9 * max(1.0, ratio) and round(ratio) >= 1

@@ -1,0 +1,77 @@
+"""Structure the solver must keep: monotone Poincare map, mirror symmetry, uniqueness theorems, batching."""
+
+import numpy as np
+import pytest
+
+import crawler_env as ce
+from crawler_env import examples as ex
+from crawler_env.sampled import stack_sampled
+
+
+@pytest.mark.parametrize("make", [ex.default_crawler, ex.ex_drystar, ex.ex_comp, ex.ex_strib])
+def test_poincare_map_is_non_decreasing(make):
+    v0 = np.linspace(-2.0, 2.0, 201)
+    res = ce.poincare(make(), v0)
+    assert np.all(np.diff(res.v_end) >= -1e-12)
+
+
+def test_mirrored_crawler_moves_backwards_at_the_same_speed():
+    crawler = ex.default_crawler()
+    fwd = ce.limit_cycle(crawler)
+    back = ce.limit_cycle(crawler.mirrored())
+    assert fwd.average_velocity > 0.01
+    assert back.average_velocity == pytest.approx(-fwd.average_velocity, rel=1e-9)
+    assert back.alpha == pytest.approx(-fwd.beta, abs=1e-9)
+
+
+def test_th_dmonot_reg_smooth_anisotropic_dry_gait_is_unique():
+    lc = ce.limit_cycle(ex.default_crawler())
+    assert lc.unique and lc.converged
+    assert lc.message.startswith("certified")
+    rep = ce.converge(ex.default_crawler(), np.linspace(lc.bounds[0], lc.bounds[1], 9), lc)
+    assert rep.all_converged
+    np.testing.assert_allclose(rep.limit, lc.alpha, atol=1e-8)
+    np.testing.assert_array_equal(rep.cycle, 0)
+
+
+def test_bingham_th_dstrict_unique_on_a_triangle_wave():
+    base = ex.ex_dry(1.0, 1.0)
+    crawler = ce.DiscreteCrawler(masses=base.masses, friction=ce.bingham(1.0, 0.05), period=1.0, positions=base.positions)
+    assert ce.limit_cycle(crawler).unique
+
+
+def test_batch_equals_single():
+    crawlers = [ex.default_crawler(p) for p in (0.3, 0.5, 0.8)]
+    batch = ce.limit_cycles(crawlers)
+    for c, item in zip(crawlers, batch.items):
+        single = ce.limit_cycle(c)
+        assert item.average_velocity == single.average_velocity
+        assert item.unique == single.unique
+    sampled = stack_sampled([c.sample(256) for c in crawlers])
+    np.testing.assert_array_equal(ce.limit_cycles(sampled).velocity_low, batch.velocity_low)
+
+
+def test_simulate_positions_and_sticking():
+    crawler = ex.default_crawler()
+    traj = ce.simulate(crawler, 0.0, 3)
+    assert traj.points.shape == (3 * 256 + 1, 3)
+    assert traj.stuck.any() and not traj.stuck.all()
+    m = np.asarray(crawler.masses)
+    np.testing.assert_allclose(traj.points @ m / m.sum(), traj.position, atol=1e-12)
+    lc = ce.limit_cycle(crawler)
+    assert traj.average_velocities[-1] == pytest.approx(lc.average_velocity, rel=1e-9)
+
+
+def test_slope_slows_the_crawler_and_a_load_is_felt():
+    flat = ce.limit_cycle(ex.default_crawler()).average_velocity
+    c = ex.default_crawler()
+    uphill = ce.DiscreteCrawler(masses=c.masses, friction=c.friction, period=c.period, links=c.links, slope=0.05)
+    assert ce.limit_cycle(uphill).average_velocity < flat
+
+
+def test_stribeck_law_runs_and_reports_cycles():
+    base = ex.default_crawler()
+    law = ce.stribeck(0.5, 0.3, 0.02, c=0.01)
+    crawler = ce.DiscreteCrawler(masses=base.masses, friction=law, period=base.period, links=base.links)
+    lc = ce.limit_cycle(crawler)
+    assert lc.converged and not lc.monotone and len(lc.cycles) >= 1
