@@ -181,7 +181,7 @@ def _continued_stick(v, k, kp, h, M, B, w, kink, mup, mum, cp, cm, ps, psu, psv,
     gm = gp + (mup[k, c] + mum[k, c]) / M
     if gm >= required >= gp and gm > gp:
         return vc, True
-    return v - 0.5 * dw, False
+    return v, False
 
 
 @njit(cache=True, inline="always", error_model="numpy")

@@ -175,6 +175,8 @@ def limit_cycles(
     profile: bool = False,
     from_rest: bool = True,
     resample: Resampler | None = None,
+    strict: bool = True,
+    extrapolate: bool = True,
 ) -> LimitCycleBatch:
     """Limit cycles and verdicts of every gait of a batch (one compiled path for all).
 
@@ -186,16 +188,26 @@ def limit_cycles(
         from_rest: for non-unique gaits, find the cycle reached from ``v0 = 0``.
         resample: ``resample(g, n_steps)`` returns gait g sampled finer, to confirm
             borderline verdicts (built automatically when crawlers are given).
+        strict: raise for a gait without attractor; else report it (``converged=False``,
+            NaN velocities) and solve the others.
+        extrapolate: for gaits with dry friction, Richardson-extrapolate average
+            velocities from ``n_steps / 2`` and ``n_steps`` (stick-slip makes the solver
+            first order, with a regular error: measured 4.8e-4 -> 4.9e-5 relative at 256
+            steps on the default crawler; viscous gaits are second order and left alone).
 
     Raises:
         ValueError: if the friction cannot hold the load (no attractor).
     """
     tol = tol or Tolerances()
     sampled = as_sampled(crawler, n_steps)
-    lo, hi = sampled.dissipation_bounds()
+    lo, hi = sampled.dissipation_bounds(strict)
     scale = sampled.velocity_scale
     mono = sampled.monotone
+    valid = np.isfinite(lo) & np.isfinite(hi)
     items: list[LimitCycle | None] = [None] * sampled.n_gaits
+    for g in np.flatnonzero(~valid):
+        items[g] = _no_attractor(float(lo[g]), float(hi[g]), sampled.n_steps, bool(mono[g]))
+    mono = mono & valid
     idx = np.flatnonzero(mono)
     if resample is None and not isinstance(crawler, SampledCrawler):
         sources = [crawler] if isinstance(crawler, (DiscreteCrawler, ContinuousCrawler)) else list(crawler)
@@ -204,21 +216,73 @@ def limit_cycles(
         sub = None if resample is None else (lambda j, n: resample(int(idx[j]), n))
         for g, item in zip(idx, _monotone(sampled.select(idx), lo[idx], hi[idx], scale[idx], tol, from_rest, sub)):
             items[g] = item
-    for g in np.flatnonzero(~mono):
+    for g in np.flatnonzero(~mono & valid):
         items[g] = _non_monotone(sampled.select([g]), float(lo[g]), float(hi[g]), float(scale[g]), tol)
+    # only stick-slip (dry friction) makes the scheme first order; viscous gaits are second order already
+    dry = np.any(sampled.mu_plus + sampled.mu_minus > 0, axis=(1, 2)) | np.any(
+        sampled.ramp_mu_plus + sampled.ramp_mu_minus > 0, axis=(1, 2)
+    )
+    if extrapolate and sampled.n_steps % 2 == 0 and dry.any():
+        coarse = limit_cycles(sampled.coarsened(), sampled.n_steps // 2, tol, False, False, None, False, False)
+        items = [_extrapolated(f, c) if d else f for f, c, d in zip(items, coarse.items, dry)]
     if profile:
         items = [_with_profile(it, sampled.select([g])) for g, it in enumerate(items)]
     return _batch(items)
 
 
+def _extrapolated(fine: LimitCycle, coarse: LimitCycle) -> LimitCycle:
+    """Richardson step ``2 v(N) - v(N / 2)`` on the average velocities of a first-order scheme."""
+    if not (fine.converged and coarse.converged) or len(fine.cycles) != len(coarse.cycles):
+        return fine
+    lo = 2 * fine.velocity_range[0] - coarse.velocity_range[0]
+    hi = 2 * fine.velocity_range[1] - coarse.velocity_range[1]
+    cycles = tuple(
+        Cycle(f.v0, 2 * f.average_velocity - c.average_velocity, f.stability) for f, c in zip(fine.cycles, coarse.cycles)
+    )
+    avg = 2 * fine.average_velocity - coarse.average_velocity
+    return LimitCycle(
+        **{
+            **fine.__dict__,
+            "velocity_range": (lo, hi),
+            "cycles": cycles,
+            "average_velocity": avg,
+            "periods": fine.periods + coarse.periods,
+            "message": fine.message + "; Richardson-extrapolated",
+        }
+    )
+
+
 def limit_cycle(
-    crawler: DiscreteCrawler | ContinuousCrawler | SampledCrawler, n_steps: int = DEFAULT_STEPS, tol: Tolerances | None = None
+    crawler: DiscreteCrawler | ContinuousCrawler | SampledCrawler,
+    n_steps: int = DEFAULT_STEPS,
+    tol: Tolerances | None = None,
+    extrapolate: bool = True,
 ) -> LimitCycle:
     """The gait of one crawler: attractor, verdict, average velocity, cycles and profile."""
-    result = limit_cycles(crawler, n_steps, tol, profile=True)
+    result = limit_cycles(crawler, n_steps, tol, profile=True, extrapolate=extrapolate)
     if len(result) != 1:
         raise ValueError("limit_cycle takes one crawler; use limit_cycles for a batch")
     return result[0]
+
+
+def _no_attractor(lo: float, hi: float, n_steps: int, monotone: bool) -> LimitCycle:
+    nan = float("nan")
+    return LimitCycle(
+        alpha=nan,
+        beta=nan,
+        unique=False,
+        average_velocity=nan,
+        velocity_range=(nan, nan),
+        cycles=(),
+        derivative=nan,
+        bounds=(lo, hi),
+        periods=0,
+        residual=float("inf"),
+        n_steps=n_steps,
+        monotone=monotone,
+        converged=False,
+        message="no attractor: the friction cannot hold the load (cond:Dcoer fails)",
+    )
 
 
 def _batch(items: list[LimitCycle]) -> LimitCycleBatch:

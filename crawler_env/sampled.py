@@ -108,24 +108,53 @@ class SampledCrawler:
         """Kernel arguments of gait g alone."""
         return tuple(a[g] for a in self.kernel_args())
 
+    def coarsened(self) -> SampledCrawler:
+        """The same gaits on N / 2 steps: pairs of steps merged (w exactly, coefficients averaged)."""
+        if self.n_steps % 2:
+            raise ValueError("coarsening needs an even number of steps")
+
+        def pair(a: np.ndarray) -> np.ndarray:
+            return np.ascontiguousarray(0.5 * (a[:, 0::2] + a[:, 1::2]))
+
+        merged = {f.name: getattr(self, f.name) for f in fields(self)}
+        for name in (
+            "load",
+            "w",
+            "mu_plus",
+            "mu_minus",
+            "c_plus",
+            "c_minus",
+            "psi_scale",
+            "ramp_wa",
+            "ramp_wb",
+            "ramp_mu_plus",
+            "ramp_mu_minus",
+        ):
+            merged[name] = pair(merged[name])
+        merged["z"] = np.ascontiguousarray(self.z[:, ::2])
+        return SampledCrawler(**merged)
+
     def select(self, index: np.ndarray | Sequence[int]) -> SampledCrawler:
         idx = np.asarray(index)
         return SampledCrawler(**{f.name: getattr(self, f.name)[idx] for f in fields(self)})
 
-    def dissipation_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+    def dissipation_bounds(self, strict: bool = True) -> tuple[np.ndarray, np.ndarray]:
         """Velocities ``v_- < v_+`` with ``Phi(v_-) > v_-`` and ``Phi(v_+) < v_+`` (section 2).
 
         Built from ``cond:Dcoer``: above ``R`` every contact slides forward and the
         friction beats the load over a period; ``v_+ = R + ||l_d^+||_1``.
 
+        Args:
+            strict: raise for a gait without attractor; else its bounds are NaN.
+
         Raises:
             ValueError: if the friction can never hold the load (no attractor).
         """
-        hi = self._bound(+1)
-        lo = -self._bound(-1)
+        hi = self._bound(+1, strict)
+        lo = -self._bound(-1, strict)
         return lo, hi
 
-    def _bound(self, sign: int) -> np.ndarray:
+    def _bound(self, sign: int, strict: bool = True) -> np.ndarray:
         # sign=+1: upper bound on G for v >= R; sign=-1: mirrored (lower bound for v <= -R).
         h = (self.period / self.n_steps)[:, None]
         M = self.mass[:, None]
@@ -138,8 +167,9 @@ class SampledCrawler:
         base = sign * self.load - mu.sum(axis=2) - rmu.sum(axis=2)
         C = (h * c.sum(axis=2) / M).sum(axis=1)
         A_far = (h * (base + (self.psi_scale * psi_far[:, None, :]).sum(axis=2)) / M).sum(axis=1)
-        if np.any((C <= 0) & (A_far >= 0)):
-            g = int(np.argmax((C <= 0) & (A_far >= 0)))
+        bad = (C <= 0) & (A_far >= 0)
+        if strict and np.any(bad):
+            g = int(np.argmax(bad))
             word = "forward" if sign > 0 else "backward"
             raise ValueError(
                 f"the friction can never hold the load: for large {word} velocities the mean force over a period "
@@ -156,7 +186,7 @@ class SampledCrawler:
         R = W[:, 0] + r
         psi = np.where(A_near[:, None] < 0, psi_all, psi_far)
         ell = (base + (self.psi_scale * psi[:, None, :]).sum(axis=2) - c.sum(axis=2) * r[:, None]) / M
-        return R + (h * np.abs(ell)).sum(axis=1)
+        return np.where(bad, np.nan, R + (h * np.abs(ell)).sum(axis=1))
 
     def _psi_sup(self, sign: int, far: bool) -> np.ndarray:
         """Per contact: sup of sign*psi over sign*u >= 0 (far=False) or its value at sign*inf."""

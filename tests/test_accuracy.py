@@ -25,6 +25,15 @@ def test_order_of_convergence_on_stick_slip_crawler():
     assert order > 1.7
 
 
+def test_plain_scheme_is_first_order_and_richardson_helps():
+    crawler = ex.default_crawler()
+    ref = ce.limit_cycle(crawler, n_steps=REFERENCE_STEPS).average_velocity
+    plain = [abs(ce.limit_cycle(crawler, n_steps=n, extrapolate=False).average_velocity - ref) for n in (256, 512, 1024)]
+    assert np.log2(plain[0] / plain[1]) == pytest.approx(1.0, abs=0.15)
+    assert np.log2(plain[1] / plain[2]) == pytest.approx(1.0, abs=0.15)
+    assert abs(ce.limit_cycle(crawler).average_velocity - ref) < plain[0] / 5
+
+
 def test_order_two_on_ex_comp():
     err = [abs(ce.limit_cycle(ex.ex_comp(), n_steps=n).average_velocity - 0.25) for n in (128, 256, 512)]
     assert np.log2(err[0] / err[1]) == pytest.approx(2.0, abs=0.1)

@@ -1,0 +1,250 @@
+"""Gait parameterisation: action vectors in ``[-1, 1]^d`` <-> periodic shape and grip schedules.
+
+One module, reused by every env and agent. Decoding always yields a valid gait:
+
+* **shape** (link lengths, m): ``l_j(t) = rest + stroke * s_j(t)`` with ``|s_j| <= 1``,
+  so links stay in ``[rest - stroke, rest + stroke]`` (positive since ``stroke < rest``);
+* **grip** of each mass (dimensionless, scales its friction coefficients):
+  ``g_i(t) = grip_min + (1 - grip_min) * (1 + r_i(t)) / 2`` with ``|r_i| <= 1``.
+
+``waveform="smooth"``: ``s_j`` and ``r_i`` are Fourier series; an action holds, per link,
+``H`` cosine then ``H`` sine coefficients, and per mass a mean and ``Hg`` cosine then
+``Hg`` sine coefficients. A raw series ``f`` whose peak over the period exceeds 1 is
+divided by that peak (measured on 512 points), so the map is the identity
+(invertible: ``encode``) wherever ``max |f| <= 1``.
+
+``waveform="piecewise_linear"``: ``s_j`` and ``r_i`` interpolate linearly through
+``K`` equally spaced knots per period whose values are the action entries (identity,
+always invertible). Triangle waves are included: with ``grip_min = 0`` this reproduces
+``ex:dry``-like non-unique gaits, which the verdict reports.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .friction import anisotropic_dry
+from .models import DEFAULT_STEPS, GRAVITY, DiscreteCrawler
+from .sampled import SampledCrawler, build_sampled
+from .schedules import PiecewiseLinear
+
+__all__ = ["Context", "DiscreteGaitSpace", "DecodedGait"]
+
+_PEAK_POINTS = 512
+
+
+@dataclass(frozen=True)
+class Context:
+    """Terrain and body variations (what context randomisation draws).
+
+    Attributes:
+        slope: ground inclination, rad (positive: crawling uphill).
+        friction_scale: factor on every friction coefficient.
+        mass_scale: factor on every mass (and on the normal loads, hence dry friction).
+    """
+
+    slope: float = 0.0
+    friction_scale: float = 1.0
+    mass_scale: float = 1.0
+
+    def as_array(self) -> np.ndarray:
+        return np.array([self.slope, self.friction_scale, self.mass_scale])
+
+
+@dataclass(frozen=True)
+class DecodedGait:
+    """Schedules of a batch of gaits on the solver grid (human-readable, for reports).
+
+    Attributes:
+        t: step ends over one period, s, shape (N + 1,).
+        links: link lengths at ``t``, m, shape (B, N + 1, n - 1).
+        grips: grips at mid-step, shape (B, N, n).
+    """
+
+    t: np.ndarray
+    links: np.ndarray
+    grips: np.ndarray
+
+    def to_dict(self, g: int = 0) -> dict:
+        return {"t": self.t.tolist(), "links_m": self.links[g].tolist(), "grips": self.grips[g].tolist()}
+
+
+@dataclass(frozen=True)
+class DiscreteGaitSpace:
+    """Gaits of an n-mass crawler with anisotropic dry friction and grip control.
+
+    Attributes:
+        n_masses: number of masses.
+        mass: each mass, kg.
+        mu_forward, mu_backward: dry friction coefficients (times ``m g``) resisting
+            forward / backward slip at full grip.
+        period: actuation period T, s.
+        rest_length: link rest length, m.
+        stroke: largest link deviation from rest, m (``< rest_length``).
+        harmonics: Fourier harmonics of each link (smooth waveform).
+        grip_harmonics: Fourier harmonics of each grip (smooth waveform).
+        grip_min: lowest grip (0 lifts the foot).
+        waveform: ``"smooth"`` or ``"piecewise_linear"``.
+        knots: knots per period (piecewise-linear waveform).
+    """
+
+    n_masses: int = 3
+    mass: float = 0.1
+    mu_forward: float = 0.2
+    mu_backward: float = 0.5
+    period: float = 0.5
+    rest_length: float = 0.03
+    stroke: float = 0.01
+    harmonics: int = 2
+    grip_harmonics: int = 1
+    grip_min: float = 0.1
+    waveform: str = "smooth"
+    knots: int = 4
+
+    def __post_init__(self) -> None:
+        if self.n_masses < 2:
+            raise ValueError("a crawler needs at least two masses")
+        for name in ("mass", "period", "rest_length", "stroke"):
+            v = getattr(self, name)
+            if not np.isfinite(v) or v <= 0:
+                raise ValueError(f"{name} must be positive and finite, got {v!r}")
+        if not self.stroke < self.rest_length:
+            raise ValueError("stroke must be below rest_length so that links stay positive")
+        if not (0 <= self.mu_forward and 0 <= self.mu_backward and np.isfinite(self.mu_forward + self.mu_backward)):
+            raise ValueError("friction coefficients must be finite and non-negative")
+        if not 0 <= self.grip_min <= 1:
+            raise ValueError(f"grip_min must lie in [0, 1], got {self.grip_min!r}")
+        if self.waveform not in ("smooth", "piecewise_linear"):
+            raise ValueError(f"waveform must be 'smooth' or 'piecewise_linear', got {self.waveform!r}")
+        if self.harmonics < 1 or self.grip_harmonics < 0 or self.knots < 2:
+            raise ValueError("harmonics >= 1, grip_harmonics >= 0 and knots >= 2 are required")
+
+    @property
+    def n_links(self) -> int:
+        return self.n_masses - 1
+
+    @property
+    def link_dim(self) -> int:
+        return 2 * self.harmonics if self.waveform == "smooth" else self.knots
+
+    @property
+    def grip_dim(self) -> int:
+        return 1 + 2 * self.grip_harmonics if self.waveform == "smooth" else self.knots
+
+    @property
+    def dim(self) -> int:
+        """Length d of an action vector."""
+        return self.n_links * self.link_dim + self.n_masses * self.grip_dim
+
+    @property
+    def velocity_unit(self) -> float:
+        """``stroke / period`` (m/s): the scale of gait velocities, used to normalise rewards."""
+        return self.stroke / self.period
+
+    def check_actions(self, actions: np.ndarray) -> np.ndarray:
+        """Validate a batch of actions, shape (B, d) or (d,); NaN or infinite entries raise."""
+        a = np.asarray(actions, dtype=float)
+        if a.ndim == 1:
+            a = a[None]
+        if a.ndim != 2 or a.shape[1] != self.dim:
+            raise ValueError(f"actions must have shape (d,) or (B, d) with d = {self.dim}, got {np.shape(actions)}")
+        if not np.all(np.isfinite(a)):
+            raise ValueError("actions must be finite (got NaN or infinity)")
+        return np.clip(a, -1.0, 1.0)
+
+    def _signals(self, coeffs: np.ndarray, t: np.ndarray, with_mean: bool) -> np.ndarray:
+        """Bounded signals |s| <= 1, coeffs (B, C, D) -> (B, len(t), C)."""
+        if self.waveform == "piecewise_linear":
+            tk = np.linspace(0.0, self.period, self.knots + 1)
+            vals = np.concatenate([coeffs, coeffs[..., :1]], axis=-1)
+            tt = np.mod(t, self.period)
+            j = np.minimum((tt / self.period * self.knots).astype(int), self.knots - 1)
+            frac = (tt - tk[j]) / (tk[1] - tk[0])
+            return np.moveaxis(vals[..., j] * (1 - frac) + vals[..., j + 1] * frac, -1, 1)
+
+        def series(tt):
+            H = (coeffs.shape[-1] - (1 if with_mean else 0)) // 2
+            k = np.arange(1, H + 1)
+            ph = 2 * np.pi * np.outer(tt, k) / self.period
+            basis = np.concatenate([np.cos(ph), np.sin(ph)], axis=1)
+            if with_mean:
+                basis = np.concatenate([np.ones((tt.size, 1)), basis], axis=1)
+            return np.einsum("bcd,td->btc", coeffs, basis)
+
+        peak = np.abs(series(np.linspace(0.0, self.period, _PEAK_POINTS, endpoint=False))).max(axis=1)
+        return series(t) / np.maximum(peak, 1.0)[:, None, :]
+
+    def _split(self, a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        n_l = self.n_links * self.link_dim
+        return a[:, :n_l].reshape(-1, self.n_links, self.link_dim), a[:, n_l:].reshape(-1, self.n_masses, self.grip_dim)
+
+    def decode(self, actions: np.ndarray, n_steps: int = DEFAULT_STEPS) -> DecodedGait:
+        """Link lengths and grips of each action on the solver grid."""
+        a = self.check_actions(actions)
+        lc, gc = self._split(a)
+        t = np.linspace(0.0, self.period, n_steps + 1)
+        tm = 0.5 * (t[1:] + t[:-1])
+        links = self.rest_length + self.stroke * self._signals(lc, t, with_mean=False)
+        grips = self.grip_min + (1 - self.grip_min) * 0.5 * (1 + self._signals(gc, tm, with_mean=True))
+        return DecodedGait(t, links, grips)
+
+    def encode(self, link_coeffs: np.ndarray, grip_coeffs: np.ndarray) -> np.ndarray:
+        """Inverse of ``decode`` where it is the identity: normalised coefficients -> action (d,).
+
+        Args:
+            link_coeffs: per link the ``link_dim`` normalised coefficients, shape (n - 1, link_dim).
+            grip_coeffs: per mass the ``grip_dim`` coefficients, shape (n, grip_dim).
+        """
+        a = np.concatenate([np.asarray(link_coeffs, float).ravel(), np.asarray(grip_coeffs, float).ravel()])
+        if a.size != self.dim or np.any(np.abs(a) > 1):
+            raise ValueError(f"coefficients must fill d = {self.dim} entries within [-1, 1]")
+        return a
+
+    def sample(self, actions: np.ndarray, context: np.ndarray | None = None, n_steps: int = DEFAULT_STEPS) -> SampledCrawler:
+        """The batch of crawlers of these actions, ready for the solver.
+
+        Args:
+            actions: shape (B, d) or (d,).
+            context: per gait ``[slope, friction_scale, mass_scale]``, shape (B, 3) or (3,).
+        """
+        gait = self.decode(actions, n_steps)
+        B = gait.links.shape[0]
+        ctx = np.broadcast_to(np.asarray(Context().as_array() if context is None else context, float), (B, 3))
+        slope, fscale, mscale = ctx[:, 0], ctx[:, 1], ctx[:, 2]
+        m = self.mass * mscale
+        x = np.concatenate([np.zeros(gait.links.shape[:2] + (1,)), np.cumsum(gait.links, axis=2)], axis=2)
+        z = x - x.mean(axis=2, keepdims=True)  # equal masses
+        weight = (m * GRAVITY * fscale)[:, None, None]
+        mu_p = self.mu_forward * weight * gait.grips
+        mu_m = self.mu_backward * weight * gait.grips
+        zero = np.zeros_like(mu_p)
+        M = m * self.n_masses
+        load = np.repeat((-M * GRAVITY * np.sin(slope))[:, None], n_steps, axis=1)
+        return build_sampled(np.full(B, self.period), M, load, z, mu_p, mu_m, zero, zero)
+
+    def actuation_cost(self, actions: np.ndarray, n_steps: int = DEFAULT_STEPS) -> np.ndarray:
+        """Mean over the period of ``sum_j (l_j' / (stroke / T))^2`` (dimensionless), shape (B,)."""
+        gait = self.decode(actions, n_steps)
+        rate = np.diff(gait.links, axis=1) / (self.period / n_steps) / self.velocity_unit
+        return (rate**2).sum(axis=2).mean(axis=1)
+
+    def to_crawler(self, action: np.ndarray, context: Context | None = None, n_knots: int = 1024) -> DiscreteCrawler:
+        """One gait as a ``DiscreteCrawler`` (schedules tabulated on ``n_knots`` points)."""
+        ctx = context or Context()
+        gait = self.decode(action, n_knots)
+        tk = tuple(gait.t[:-1])
+        links = [PiecewiseLinear(self.period, tk, tuple(gait.links[0, :-1, j])) for j in range(self.n_links)]
+        tm = tuple(0.5 * (gait.t[1:] + gait.t[:-1]))
+        weight = self.mass * ctx.mass_scale * GRAVITY * ctx.friction_scale
+        laws = []
+        for i in range(self.n_masses):
+            grip = PiecewiseLinear(self.period, tm, tuple(gait.grips[0, :, i]))
+            laws.append(anisotropic_dry(_Scaled(grip, self.mu_forward * weight), _Scaled(grip, self.mu_backward * weight)))
+        return DiscreteCrawler(
+            masses=(self.mass * ctx.mass_scale,) * self.n_masses, friction=laws, period=self.period, links=links, slope=ctx.slope
+        )
+
+
+from .friction import _Scaled  # noqa: E402  (private helper shared with friction laws)
