@@ -72,3 +72,5 @@ __all__ = [
     "simulate",
     "__version__",
 ]
+
+from . import envs  # noqa: E402  registers the Gymnasium ids "crawler_env/..."
