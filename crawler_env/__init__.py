@@ -73,4 +73,4 @@ __all__ = [
     "__version__",
 ]
 
-from . import envs  # noqa: E402  registers the Gymnasium ids "crawler_env/..."
+from . import envs  # noqa: E402, F401  registers the Gymnasium ids "crawler_env/..."

@@ -1,0 +1,22 @@
+"""Agents that learn crawler gaits: stable-baselines3 algorithms, direct-optimisation baselines,
+evaluation and the convergence check. The only layer (with ``train.py``) that imports torch."""
+
+from .baselines import CMAESBaseline, RandomSearchBaseline
+from .convergence import ConvergenceCheck, convergence_check
+from .evaluation import GaitReport, evaluate_gait
+from .hyperparams import ALGORITHMS, HYPERPARAMS, hyperparams_for
+from .vec_env import NativeVecEnv, make_sb3_env
+
+__all__ = [
+    "CMAESBaseline",
+    "RandomSearchBaseline",
+    "ConvergenceCheck",
+    "convergence_check",
+    "GaitReport",
+    "evaluate_gait",
+    "ALGORITHMS",
+    "HYPERPARAMS",
+    "hyperparams_for",
+    "NativeVecEnv",
+    "make_sb3_env",
+]

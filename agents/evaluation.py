@@ -1,0 +1,47 @@
+"""Evaluate any policy (SB3 model or baseline) on a gait env: velocity, range, convergence check."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import gymnasium as gym
+import numpy as np
+
+from .convergence import ConvergenceCheck, convergence_check
+
+
+@dataclass(frozen=True)
+class GaitReport:
+    """A policy's gait on one env.
+
+    Attributes:
+        action: the deterministic action (the gait), shape (d,).
+        guaranteed_velocity: lowest average velocity over all cycles, m/s.
+        velocity_range: (low, high) over all cycles, m/s.
+        reward: the env's reward for the gait.
+        check: the convergence check.
+    """
+
+    action: np.ndarray
+    guaranteed_velocity: float
+    velocity_range: tuple[float, float]
+    reward: float
+    check: ConvergenceCheck
+
+
+def evaluate_gait(policy, env_id: str, env_kwargs: dict | None = None, seed: int = 0) -> GaitReport:
+    """Run one deterministic episode step of ``policy`` and check the gait it chose."""
+    env = gym.make(env_id, **(env_kwargs or {}))
+    obs, _ = env.reset(seed=seed)
+    action, _ = policy.predict(obs, deterministic=True)
+    action = np.asarray(action, dtype=np.float64).reshape(-1)
+    _, reward, _, _, info = env.step(action)
+    base = env.unwrapped
+    if hasattr(base, "task"):
+        sampled = base.task.space.sample(action, base._context, base.task.n_steps)
+    else:
+        sampled = base.crawler(action, base._context).sample(base.n_steps)
+    check = convergence_check(sampled)
+    return GaitReport(
+        action, float(info["velocity_low"]), (float(info["velocity_low"]), float(info["velocity_high"])), float(reward), check
+    )

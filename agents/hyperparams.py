@@ -1,0 +1,72 @@
+"""Default hyperparameters per env id and algorithm, kept as data (RL Baselines3 Zoo style)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+ALGORITHMS = ("ppo", "sac", "td3", "cma", "random")
+
+_DISCRETE_GAIT: dict[str, dict[str, Any]] = {
+    # one-step episodes: a contextual bandit, so no discounting and short rollouts
+    "ppo": dict(
+        n_steps=32,
+        batch_size=128,
+        n_epochs=10,
+        gamma=0.0,
+        gae_lambda=1.0,
+        learning_rate=1e-3,
+        ent_coef=0.0,
+        clip_range=0.2,
+        policy_kwargs=dict(net_arch=[64, 64], log_std_init=-0.5),
+    ),
+    "sac": dict(
+        learning_rate=1e-3,
+        buffer_size=50_000,
+        learning_starts=256,
+        batch_size=128,
+        gamma=0.0,
+        train_freq=1,
+        gradient_steps=1,
+        policy_kwargs=dict(net_arch=[64, 64]),
+    ),
+    "td3": dict(
+        learning_rate=1e-3,
+        buffer_size=50_000,
+        learning_starts=256,
+        batch_size=128,
+        gamma=0.0,
+        train_freq=1,
+        gradient_steps=1,
+        policy_kwargs=dict(net_arch=[64, 64]),
+    ),
+    "cma": dict(sigma0=0.5, popsize=16),
+    "random": dict(batch=64),
+}
+
+HYPERPARAMS: dict[str, dict[str, dict[str, Any]]] = {
+    "crawler_env/DiscreteGait-v0": _DISCRETE_GAIT,
+    "crawler_env/ContinuousGait-v0": _DISCRETE_GAIT,
+    "crawler_env/DiscreteControl-v0": {
+        **_DISCRETE_GAIT,
+        "ppo": dict(
+            n_steps=64, batch_size=128, n_epochs=10, gamma=0.9, learning_rate=3e-4, policy_kwargs=dict(net_arch=[64, 64])
+        ),
+        "sac": dict(_DISCRETE_GAIT["sac"], gamma=0.9),
+        "td3": dict(_DISCRETE_GAIT["td3"], gamma=0.9),
+    },
+}
+
+
+def hyperparams_for(env_id: str, algo: str) -> dict[str, Any]:
+    """A copy of the defaults of ``algo`` on ``env_id``.
+
+    Raises:
+        ValueError: listing the valid choices for an unknown env id or algorithm.
+    """
+    if env_id not in HYPERPARAMS:
+        raise ValueError(f"unknown env {env_id!r}; choose one of {sorted(HYPERPARAMS)}")
+    if algo not in ALGORITHMS:
+        raise ValueError(f"unknown algorithm {algo!r}; choose one of {list(ALGORITHMS)}")
+    import copy
+
+    return copy.deepcopy(HYPERPARAMS[env_id][algo])

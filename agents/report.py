@@ -1,0 +1,65 @@
+"""``report.png``: schedules, convergence from several initial states, space-time plot, learning curve."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+
+
+def write_report(path: Path, opts, learned, curve, baselines: dict) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from crawler_env import simulate
+
+    env = gym.make(opts.env, **opts.env_kwargs).unwrapped
+    env.reset(seed=opts.seed)
+    fig, ax = plt.subplots(2, 2, figsize=(11, 7.5), dpi=90)
+    if hasattr(env, "task"):
+        space, n = env.task.space, env.task.n_steps
+        gait = space.decode(learned.action, n)
+        sampled = space.sample(learned.action, env._context, n)
+        for j in range(gait.links.shape[2]):
+            ax[0, 0].plot(gait.t, 1e3 * gait.links[0, :, j], label=f"link {j + 1} (mm)")
+        ax2 = ax[0, 0].twinx()
+        tm = 0.5 * (gait.t[1:] + gait.t[:-1])
+        for i in range(gait.grips.shape[2]):
+            ax2.plot(tm, gait.grips[0, :, i], ls="--", label=f"grip {i + 1}")
+        ax2.set_ylim(-0.05, 1.05)
+        ax2.set_ylabel("grip")
+        ax[0, 0].legend(loc="upper left", fontsize=7)
+        ax2.legend(loc="upper right", fontsize=7)
+    else:
+        sampled = env.crawler(learned.action, env._context).sample(env.n_steps)
+    ax[0, 0].set(title="gait over one period", xlabel="t (s)")
+    chk = learned.check
+    picks = np.unique(np.linspace(0, chk.v0.size - 1, 6).astype(int))
+    for j in picks:
+        traj = simulate(sampled, float(chk.v0[j]), 6)
+        ax[0, 1].plot(traj.t, traj.velocity, lw=0.9, label=f"v0 = {chk.v0[j]:+.3f}")
+    verdict = "converges regardless of initial state" if chk.converges_regardless else "does NOT converge to one cycle"
+    ax[0, 1].set(title=f"velocity from several initial states: {verdict}", xlabel="t (s)", ylabel="v (m/s)")
+    ax[0, 1].legend(fontsize=7)
+    traj = simulate(sampled, float(chk.alpha), 4)
+    for q in range(traj.points.shape[1]):
+        ax[1, 0].plot(traj.t, 1e3 * traj.points[:, q], lw=1)
+    ax[1, 0].set(
+        title=f"space-time of every mass (guaranteed {learned.guaranteed_velocity * 1e3:.2f} mm/s)",
+        xlabel="t (s)",
+        ylabel="x (mm)",
+    )
+    if curve:
+        c = np.array(curve)
+        ax[1, 1].plot(c[:, 0], c[:, 1], "o-", ms=3, label=opts.algo)
+    for name, b in baselines.items():
+        bc = np.array(b["curve"])
+        ax[1, 1].plot(bc[:, 0], bc[:, 1], lw=1, label=f"{name} (best so far)")
+    ax[1, 1].set(title="learning curve", xlabel="gait evaluations", ylabel="reward")
+    ax[1, 1].legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)

@@ -1,0 +1,232 @@
+"""Training runs: SB3 algorithms or baselines, with checkpoints, resume, evaluation and outputs."""
+
+from __future__ import annotations
+
+import json
+import logging
+import platform
+import shutil
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+import crawler_env
+
+from .baselines import CMAESBaseline, RandomSearchBaseline
+from .evaluation import GaitReport, evaluate_gait
+from .hyperparams import ALGORITHMS, hyperparams_for
+from .vec_env import make_sb3_env
+
+log = logging.getLogger(__name__)
+SB3_ALGOS = ("ppo", "sac", "td3")
+
+
+@dataclass
+class TrainOptions:
+    """Options of one training run (``train.py`` parses them from the command line)."""
+
+    env: str = "crawler_env/DiscreteGait-v0"
+    """Registered env id."""
+    algo: str = "ppo"
+    """One of ppo, sac, td3, cma, random."""
+    timesteps: int = 16_384
+    """Gait evaluations (env steps) to spend."""
+    seed: int = 0
+    """Seed of the env, the algorithm and torch."""
+    n_envs: int = 16
+    """Parallel envs (one batched solve per step for the native vector env)."""
+    out: str = "runs/default"
+    """Output folder."""
+    resume: bool = False
+    """Continue from the last checkpoint in ``out``."""
+    force: bool = False
+    """Overwrite an existing ``out``."""
+    eval_freq: int = 2_048
+    """Evaluate the deterministic gait every this many timesteps."""
+    checkpoint_freq: int = 4_096
+    """Save a checkpoint every this many timesteps."""
+    baselines: bool = True
+    """Also run CMA-ES and random search with the same budget, for the report."""
+    progress_bar: bool = True
+    """Show a progress bar during training."""
+    env_kwargs: dict[str, Any] = field(default_factory=dict)
+    """Keyword arguments of the env (physics, context ranges, reward mode)."""
+
+    def validate(self) -> None:
+        if self.env not in gym.registry:
+            ids = sorted(i for i in gym.registry if i.startswith("crawler_env/"))
+            raise ValueError(f"unknown env {self.env!r}; choose one of {ids}")
+        hyperparams_for(self.env, self.algo)
+        if self.timesteps < 1 or self.n_envs < 1 or self.eval_freq < 1 or self.checkpoint_freq < 1:
+            raise ValueError("timesteps, n_envs, eval_freq and checkpoint_freq must be positive")
+        if self.algo in ("cma", "random") and not hasattr(gym.make(self.env, **self.env_kwargs).unwrapped, "task"):
+            raise ValueError(f"the {self.algo} baseline needs a batched gait env; {self.env} has none")
+
+
+def prepare_output(opts: TrainOptions) -> Path:
+    """Create ``out``; refuse to overwrite it without ``--resume`` or ``--force`` (nothing is lost)."""
+    out = Path(opts.out)
+    if out.exists() and any(out.iterdir()) and not opts.resume:
+        if not opts.force:
+            raise FileExistsError(f"{out} exists and is not empty: pass --resume to continue or --force to overwrite")
+        shutil.rmtree(out)
+    if opts.resume and not (out / "checkpoints").exists():
+        raise FileNotFoundError(f"--resume: no checkpoints in {out}")
+    (out / "checkpoints").mkdir(parents=True, exist_ok=True)
+    return out
+
+
+class _Curve:
+    """SB3 callback recording the deterministic gait's reward against timesteps and wall time."""
+
+    def __init__(self, opts: TrainOptions, start: list | None = None):
+        from stable_baselines3.common.callbacks import BaseCallback
+
+        outer = self
+        self.points: list[tuple[int, float, float]] = list(start or [])
+        self.t0 = time.perf_counter() - (self.points[-1][2] if self.points else 0.0)
+        env = gym.make(opts.env, **opts.env_kwargs)
+
+        class Cb(BaseCallback):
+            def _on_step(self) -> bool:
+                if self.num_timesteps - (outer.points[-1][0] if outer.points else 0) >= opts.eval_freq:
+                    obs, _ = env.reset(seed=opts.seed)
+                    action, _ = self.model.predict(obs, deterministic=True)
+                    reward = float(env.step(action)[1])
+                    outer.points.append((int(self.num_timesteps), reward, time.perf_counter() - outer.t0))
+                return True
+
+        self.callback = Cb()
+
+
+def _sb3_class(algo: str):
+    import stable_baselines3 as sb3
+
+    return {"ppo": sb3.PPO, "sac": sb3.SAC, "td3": sb3.TD3}[algo]
+
+
+def train_sb3(opts: TrainOptions, out: Path):
+    """Train (or resume) an SB3 model; returns (model, learning curve)."""
+    from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback
+
+    cls = _sb3_class(opts.algo)
+    venv = make_sb3_env(opts.env, opts.n_envs, opts.seed, opts.env_kwargs)
+    ckpts = sorted((out / "checkpoints").glob("*.zip"), key=lambda p: p.stat().st_mtime)
+    state = json.loads((out / "curve.json").read_text()) if (out / "curve.json").exists() else []
+    if opts.resume and ckpts:
+        model = cls.load(ckpts[-1], env=venv, seed=opts.seed)
+        log.info("resumed from %s at %d timesteps", ckpts[-1], model.num_timesteps)
+    else:
+        kwargs = hyperparams_for(opts.env, opts.algo)
+        if opts.algo == "td3":
+            from stable_baselines3.common.noise import NormalActionNoise
+
+            d = venv.action_space.shape[0]
+            kwargs["action_noise"] = NormalActionNoise(np.zeros(d), 0.2 * np.ones(d))
+        model = cls("MlpPolicy", venv, seed=opts.seed, verbose=0, **kwargs)
+        state = []
+    curve = _Curve(opts, state)
+    save_every = max(1, opts.checkpoint_freq // opts.n_envs)
+    checkpoint = CheckpointCallback(save_every, str(out / "checkpoints"), name_prefix=opts.algo)
+
+    class Save(CheckpointCallback):
+        def _on_step(self) -> bool:
+            if self.n_calls % self.save_freq == 0:
+                (out / "curve.json").write_text(json.dumps(curve.points))
+            return True
+
+    remaining = opts.timesteps - model.num_timesteps
+    if remaining > 0:
+        model.learn(
+            remaining,
+            callback=CallbackList([checkpoint, Save(save_every, str(out)), curve.callback]),
+            reset_num_timesteps=not opts.resume,
+            progress_bar=opts.progress_bar,
+        )
+    (out / "curve.json").write_text(json.dumps(curve.points))
+    model.save(out / "model")
+    return model, curve.points
+
+
+def run_baseline(algo: str, opts: TrainOptions):
+    kwargs = hyperparams_for(opts.env, algo)
+    cls = CMAESBaseline if algo == "cma" else RandomSearchBaseline
+    return cls(opts.env, opts.env_kwargs, opts.seed, **kwargs).learn(opts.timesteps)
+
+
+def train(opts: TrainOptions) -> dict[str, Any]:
+    """Run ``opts`` end to end and write model, metrics.json, gait.json, report.png into ``out``."""
+    opts.validate()
+    out = prepare_output(opts)
+    t0 = time.perf_counter()
+    if opts.algo in SB3_ALGOS:
+        policy, curve = train_sb3(opts, out)
+    else:
+        policy = run_baseline(opts.algo, opts)
+        curve = policy.curve
+        np.save(out / "model.npy", policy.best_action)
+    train_seconds = time.perf_counter() - t0
+    learned = evaluate_gait(policy, opts.env, opts.env_kwargs, opts.seed)
+    baselines: dict[str, Any] = {}
+    if opts.baselines and opts.algo in SB3_ALGOS and hasattr(gym.make(opts.env, **opts.env_kwargs).unwrapped, "task"):
+        for name in ("cma", "random"):
+            tb = time.perf_counter()
+            b = run_baseline(name, opts)
+            rep = evaluate_gait(b, opts.env, opts.env_kwargs, opts.seed)
+            baselines[name] = {
+                "guaranteed_velocity": rep.guaranteed_velocity,
+                "reward": rep.reward,
+                "seconds": time.perf_counter() - tb,
+                "curve": b.curve,
+            }
+    metrics = _metrics(opts, learned, baselines, curve, train_seconds)
+    (out / "metrics.json").write_text(json.dumps(metrics, indent=2))
+    (out / "gait.json").write_text(json.dumps(_gait_json(opts, learned), indent=1))
+    from .report import write_report
+
+    write_report(out / "report.png", opts, learned, curve, baselines)
+    return metrics
+
+
+def _metrics(opts: TrainOptions, learned: GaitReport, baselines: dict, curve, seconds: float) -> dict[str, Any]:
+    import stable_baselines3
+    import torch
+
+    cma = baselines.get("cma", {}).get("guaranteed_velocity")
+    return {
+        "options": asdict(opts),
+        "learned": {
+            "guaranteed_velocity": learned.guaranteed_velocity,
+            "velocity_range": learned.velocity_range,
+            "reward": learned.reward,
+            "action": learned.action.tolist(),
+        },
+        "fraction_of_cma": None if not cma else learned.guaranteed_velocity / cma,
+        "baselines": baselines,
+        "convergence_check": learned.check.to_dict(),
+        "learning_curve": [list(p) for p in curve],
+        "timings": {"train_seconds": seconds},
+        "versions": {
+            "crawler_env": crawler_env.__version__,
+            "stable_baselines3": stable_baselines3.__version__,
+            "torch": torch.__version__,
+            "numpy": np.__version__,
+            "python": platform.python_version(),
+        },
+    }
+
+
+def _gait_json(opts: TrainOptions, learned: GaitReport) -> dict[str, Any]:
+    env = gym.make(opts.env, **opts.env_kwargs).unwrapped
+    data: dict[str, Any] = {"env": opts.env, "action": learned.action.tolist()}
+    if hasattr(env, "task"):
+        data.update(env.task.space.decode(learned.action, 64).to_dict())
+        data["units"] = {"t": "s", "links_m": "m", "grips": "fraction of full friction"}
+    return data
+
+
+__all__ = ["TrainOptions", "train", "ALGORITHMS"]

@@ -1,0 +1,95 @@
+"""Limit cycles per second (with the uniqueness verdict) for random gaits of the default crawler.
+
+Baseline, measured in the same run: what a user would write instead, scipy's LSODA on
+tanh-smoothed friction, simulated period after period from rest until the period-average
+velocity changes by less than 1e-6 (relative).
+
+    python benchmarks/bench_limit_cycles.py [--gaits 1000] [--baseline-gaits 3]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import time
+
+os.environ.setdefault("NUMBA_NUM_THREADS", "1")
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+import crawler_env as ce
+from crawler_env.gaits import DiscreteGaitSpace
+
+
+def baseline_average_velocity(sampled, g: int, eps: float = 1e-4, max_periods: int = 200) -> tuple[float, int]:
+    """LSODA on tanh(u / eps)-smoothed dry friction from rest, period after period."""
+    T, M = float(sampled.period[g]), float(sampled.mass[g])
+    N = sampled.n_steps
+    t_nodes = np.linspace(0, T, N + 1)
+    z = sampled.z[g]
+    tm = 0.5 * (t_nodes[1:] + t_nodes[:-1])
+    mup, mum, load = sampled.mu_plus[g], sampled.mu_minus[g], sampled.load[g]
+
+    def wdot(t):  # shape velocity by interpolating the sampled difference quotients
+        return np.array([np.interp(t % T, tm, sampled.w[g][:, i], period=T) for i in range(z.shape[1])])
+
+    def coef(a, t):
+        return np.array([np.interp(t % T, tm, a[:, i], period=T) for i in range(a.shape[1])])
+
+    def rhs(t, y):
+        u = y[0] + wdot(t)
+        s = np.tanh(u / eps)
+        f = -np.where(s > 0, coef(mup, t), coef(mum, t)) * s
+        return [(np.interp(t % T, tm, load, period=T) + f.sum()) / M, y[0]]
+
+    y = np.array([0.0, 0.0])
+    prev = np.inf
+    for p in range(1, max_periods + 1):
+        sol = solve_ivp(rhs, (0, T), y, method="LSODA", rtol=1e-8, atol=1e-10)
+        vbar = (sol.y[1, -1] - y[1]) / T
+        y = sol.y[:, -1]
+        if abs(vbar - prev) < 1e-6 * max(abs(vbar), 1e-9):
+            return vbar, p
+        prev = vbar
+    return vbar, max_periods
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--gaits", type=int, default=1000)
+    ap.add_argument("--baseline-gaits", type=int, default=3)
+    ap.add_argument("--seed", type=int, default=0)
+    args = ap.parse_args()
+    space = DiscreteGaitSpace()
+    rng = np.random.default_rng(args.seed)
+    actions = rng.uniform(-1, 1, (args.gaits, space.dim))
+    ce.limit_cycles(space.sample(actions[:4]))  # compile (cached on disk after the first run)
+    t0 = time.perf_counter()
+    sampled = space.sample(actions)
+    t1 = time.perf_counter()
+    res = ce.limit_cycles(sampled, from_rest=False)
+    t2 = time.perf_counter()
+    ours = args.gaits / (t2 - t0)
+    print(
+        f"crawler_env: {args.gaits} gaits in {t2 - t0:.3f} s (decode+sample {t1 - t0:.3f} s, solve {t2 - t1:.3f} s): "
+        f"{ours:.0f} limit cycles/s with verdict; unique {res.unique.mean():.3f}, converged {res.converged.mean():.3f}, "
+        f"mean periods {res.periods.mean():.1f}"
+    )
+    times, errs = [], []
+    for g in range(args.baseline_gaits):
+        tb = time.perf_counter()
+        vb, periods = baseline_average_velocity(sampled, g)
+        times.append(time.perf_counter() - tb)
+        errs.append(abs(vb - res.velocity_low[g]) / abs(res.velocity_low[g]))
+        print(f"  baseline gait {g}: {times[-1]:.2f} s, {periods} periods, v = {vb:.6f} vs ours {res.velocity_low[g]:.6f}")
+    per = float(np.mean(times))
+    print(
+        f"baseline (LSODA, tanh eps=1e-4): {per:.3f} s per gait = {1 / per:.2f} limit cycles/s; "
+        f"relative difference to ours {np.mean(errs):.2e}"
+    )
+    print(f"ratio: {ours * per:.0f}x the baseline (target 500x); {ours:.0f}/s (target 5000/s per core)")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,97 @@
+"""Agents: tiny-budget smoke tests per algorithm, train.py end to end, resume, the convergence check."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import train
+from agents import convergence_check
+from agents.training import TrainOptions
+from crawler_env import examples as ex
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.mark.parametrize("algo", ["ppo", "sac", "td3", "cma", "random"])
+def test_training_smoke_per_algorithm(algo, tmp_path):
+    opts = TrainOptions(
+        algo=algo,
+        timesteps=256,
+        n_envs=4,
+        out=str(tmp_path / algo),
+        eval_freq=128,
+        checkpoint_freq=128,
+        baselines=False,
+        progress_bar=False,
+    )
+    metrics = train.train(opts)
+    assert np.isfinite(metrics["learned"]["guaranteed_velocity"])
+    assert metrics["convergence_check"]["agrees"]
+    for name in ("metrics.json", "gait.json", "report.png"):
+        assert (tmp_path / algo / name).stat().st_size > 0
+
+
+def test_train_py_end_to_end_and_refuses_to_overwrite(tmp_path):
+    out = tmp_path / "run"
+    cmd = [
+        sys.executable,
+        str(ROOT / "train.py"),
+        "--timesteps",
+        "256",
+        "--n-envs",
+        "4",
+        "--out",
+        str(out),
+        "--eval-freq",
+        "128",
+        "--checkpoint-freq",
+        "128",
+        "--no-progress-bar",
+    ]
+    done = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT, timeout=600)
+    assert done.returncode == 0, done.stderr
+    assert "fraction of CMA-ES" in done.stdout
+    for name in ("model.zip", "metrics.json", "gait.json", "report.png"):
+        assert (out / name).exists()
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert set(metrics["baselines"]) == {"cma", "random"}
+    again = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT, timeout=600)
+    assert again.returncode == 2 and "--resume" in again.stderr
+
+
+def test_clear_errors_for_unknown_choices(capsys):
+    assert train.main(["--env", "crawler_env/Nope-v0"]) == 2
+    assert "choose one of" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        train.parse_args(["--algo", "dqn"])
+
+
+def test_resume_continues_from_checkpoint(tmp_path):
+    out = tmp_path / "r"
+    base = dict(algo="ppo", n_envs=4, out=str(out), eval_freq=128, checkpoint_freq=128, baselines=False, progress_bar=False)
+    train.train(TrainOptions(timesteps=256, **base))
+    first = json.loads((out / "metrics.json").read_text())["learning_curve"]
+    metrics = train.train(TrainOptions(timesteps=512, resume=True, **base))
+    curve = metrics["learning_curve"]
+    assert curve[: len(first)] == first and curve[-1][0] >= 512 - 128
+    from stable_baselines3 import PPO
+
+    assert PPO.load(out / "model").num_timesteps >= 512
+
+
+def test_convergence_check_on_ex_dry_says_not_unique():
+    chk = convergence_check(ex.ex_dry().sample(256))
+    assert not chk.unique and chk.agrees and not chk.converges_regardless
+    assert (chk.alpha, chk.beta) == pytest.approx((-1.0, 1.0), abs=1e-9)
+    inside = (chk.v0 > -1) & (chk.v0 < 1)
+    np.testing.assert_allclose(chk.limit[inside], chk.v0[inside], atol=1e-12)
+
+
+def test_convergence_check_on_th_dmonot_reg_gait_is_unique():
+    chk = convergence_check(ex.default_crawler().sample(256))
+    assert chk.unique and chk.agrees and chk.converges_regardless
+    assert chk.finite_time.any()

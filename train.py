@@ -1,0 +1,88 @@
+"""Train an agent to learn a crawler gait and check that it converges from every initial state.
+
+    python train.py                      # default: PPO on crawler_env/DiscreteGait-v0, a few minutes
+    python train.py --algo cma --timesteps 4096 --out runs/cma
+    python train.py --env-kwargs '{"slope_range": [0, 0.05]}' --force
+
+Writes into --out: the model, metrics.json, gait.json, report.png; prints a summary table.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import sys
+
+from agents.hyperparams import ALGORITHMS
+from agents.training import TrainOptions, train
+
+
+def parse_args(argv: list[str] | None = None) -> TrainOptions:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    for f in dataclasses.fields(TrainOptions):
+        flag = "--" + f.name.replace("_", "-")
+        doc = (f.metadata or {}).get("doc") or _FIELD_DOCS.get(f.name, "")
+        if f.type in ("bool", bool):
+            parser.add_argument(flag, action=argparse.BooleanOptionalAction, default=f.default, help=doc)
+        elif f.name == "env_kwargs":
+            parser.add_argument(flag, type=json.loads, default={}, help=doc + " (JSON object)")
+        elif f.name == "algo":
+            parser.add_argument(flag, choices=ALGORITHMS, default=f.default, help=doc)
+        else:
+            parser.add_argument(flag, type=type(f.default), default=f.default, help=doc)
+    ns = parser.parse_args(argv)
+    if not isinstance(ns.env_kwargs, dict):
+        parser.error("--env-kwargs must be a JSON object")
+    return TrainOptions(**vars(ns))
+
+
+_FIELD_DOCS = {
+    "env": "registered env id",
+    "algo": "algorithm",
+    "timesteps": "gait evaluations to spend",
+    "seed": "random seed",
+    "n_envs": "parallel envs",
+    "out": "output folder",
+    "resume": "continue from the last checkpoint",
+    "force": "overwrite an existing output folder",
+    "eval_freq": "evaluate every this many timesteps",
+    "checkpoint_freq": "checkpoint every this many timesteps",
+    "baselines": "also run CMA-ES and random search",
+    "progress_bar": "show a progress bar",
+    "env_kwargs": "env keyword arguments",
+}
+
+
+def summary(metrics: dict) -> str:
+    rows = [("learned (" + metrics["options"]["algo"] + ")", metrics["learned"]["guaranteed_velocity"])]
+    rows += [(name, b["guaranteed_velocity"]) for name, b in metrics["baselines"].items()]
+    chk = metrics["convergence_check"]
+    lines = ["", f"{'gait':<16}{'guaranteed velocity (mm/s)':>28}", "-" * 44]
+    lines += [f"{name:<16}{1e3 * v:>28.3f}" for name, v in rows]
+    frac = metrics["fraction_of_cma"]
+    lines += [
+        "-" * 44,
+        f"fraction of CMA-ES: {frac:.3f}" if frac else "fraction of CMA-ES: n/a",
+        f"unique gait: {chk['unique']}; converges regardless of initial state: {chk['converges_regardless']} "
+        f"({len(chk['v0'])} initial states)",
+        f"training time: {metrics['timings']['train_seconds']:.1f} s",
+        "",
+    ]
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    try:
+        opts = parse_args(argv)
+        metrics = train(opts)
+    except (ValueError, FileExistsError, FileNotFoundError) as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    print(summary(metrics))
+    print(f"outputs in {opts.out}: model, metrics.json, gait.json, report.png")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
