@@ -1,0 +1,80 @@
+"""PPO, SAC and TD3 against CMA-ES and random search at equal gait-evaluation budgets.
+
+    python benchmarks/bench_agents.py [--timesteps 16384] [--algos ppo sac td3] [--out runs/bench_agents]
+
+Each RL run is ``train.py``'s pipeline (with its own CMA-ES and random-search runs at the same
+budget); prints the final guaranteed velocities, the fraction of CMA-ES, the convergence
+verdicts and wall times, and writes learning curves (velocity against evaluations and
+against wall time) to ``<out>/curves.png``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from agents.training import TrainOptions, train
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--timesteps", type=int, default=16_384)
+    ap.add_argument("--algos", nargs="+", default=["ppo", "sac", "td3"])
+    ap.add_argument("--n-envs", type=int, default=16)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--out", default="runs/bench_agents")
+    args = ap.parse_args()
+    rows = []
+    curves = {}
+    for algo in args.algos:
+        opts = TrainOptions(
+            algo=algo,
+            timesteps=args.timesteps,
+            n_envs=args.n_envs,
+            seed=args.seed,
+            out=f"{args.out}/{algo}",
+            force=True,
+            progress_bar=False,
+            eval_freq=max(256, args.timesteps // 16),
+            baselines=(algo == args.algos[0]),
+        )
+        m = train(opts)
+        rows.append(
+            (
+                algo,
+                m["learned"]["guaranteed_velocity"],
+                m["timings"]["train_seconds"],
+                m["convergence_check"]["converges_regardless"],
+            )
+        )
+        curves[algo] = m["learning_curve"]
+        for name, b in m["baselines"].items():
+            rows.append((name, b["guaranteed_velocity"], b["seconds"], None))
+            curves[name] = b["curve"]
+    cma = next(v for n, v, _, _ in rows if n == "cma")
+    print(f"{'algo':<8}{'velocity mm/s':>15}{'of CMA-ES':>11}{'seconds':>9}  converges regardless")
+    for name, v, s, ok in rows:
+        print(f"{name:<8}{1e3 * v:>15.3f}{v / cma:>11.3f}{s:>9.1f}  {'' if ok is None else ok}")
+    Path(args.out).mkdir(parents=True, exist_ok=True)
+    (Path(args.out) / "curves.json").write_text(json.dumps(curves))
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(1, 2, figsize=(10, 4))
+    for name, c in curves.items():
+        if c:
+            ev, rew, sec = zip(*c)
+            ax[0].plot(ev, rew, label=name)
+            ax[1].plot(sec, rew, label=name)
+    ax[0].set(xlabel="gait evaluations", ylabel="reward (velocity / (stroke/T))")
+    ax[1].set(xlabel="wall time (s)")
+    ax[0].legend()
+    fig.tight_layout()
+    fig.savefig(Path(args.out) / "curves.png")
+
+
+if __name__ == "__main__":
+    main()
