@@ -41,8 +41,8 @@ def write_report(path: Path, opts, learned, curve, baselines: dict) -> None:
     for j in picks:
         traj = simulate(sampled, float(chk.v0[j]), 6)
         ax[0, 1].plot(traj.t, traj.velocity, lw=0.9, label=f"v0 = {chk.v0[j]:+.3f}")
-    verdict = "converges regardless of initial state" if chk.converges_regardless else "does NOT converge to one cycle"
-    ax[0, 1].set(title=f"velocity from several initial states: {verdict}", xlabel="t (s)", ylabel="v (m/s)")
+    verdict = "one cycle from every state" if chk.converges_regardless else "NOT one cycle from every state"
+    ax[0, 1].set(title=f"v from several initial states: {verdict}", xlabel="t (s)", ylabel="v (m/s)")
     ax[0, 1].legend(fontsize=7)
     traj = simulate(sampled, float(chk.alpha), 4)
     for q in range(traj.points.shape[1]):
