@@ -6,6 +6,18 @@ from typing import Any
 
 ALGORITHMS = ("ppo", "sac", "td3", "cma", "random")
 
+# SAC and TD3 share one off-policy setting (hyperparams_for hands out deep copies)
+_OFF_POLICY: dict[str, Any] = dict(
+    learning_rate=1e-3,
+    buffer_size=50_000,
+    learning_starts=256,
+    batch_size=128,
+    gamma=0.0,
+    train_freq=1,
+    gradient_steps=1,
+    policy_kwargs=dict(net_arch=[64, 64]),
+)
+
 _DISCRETE_GAIT: dict[str, dict[str, Any]] = {
     # one-step episodes: a contextual bandit, so no discounting and short rollouts
     "ppo": dict(
@@ -19,26 +31,8 @@ _DISCRETE_GAIT: dict[str, dict[str, Any]] = {
         clip_range=0.2,
         policy_kwargs=dict(net_arch=[64, 64], log_std_init=-0.5),
     ),
-    "sac": dict(
-        learning_rate=1e-3,
-        buffer_size=50_000,
-        learning_starts=256,
-        batch_size=128,
-        gamma=0.0,
-        train_freq=1,
-        gradient_steps=1,
-        policy_kwargs=dict(net_arch=[64, 64]),
-    ),
-    "td3": dict(
-        learning_rate=1e-3,
-        buffer_size=50_000,
-        learning_starts=256,
-        batch_size=128,
-        gamma=0.0,
-        train_freq=1,
-        gradient_steps=1,
-        policy_kwargs=dict(net_arch=[64, 64]),
-    ),
+    "sac": _OFF_POLICY,
+    "td3": _OFF_POLICY,
     "cma": dict(sigma0=0.5, popsize=16),
     "random": dict(batch=64),
 }

@@ -25,7 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .friction import anisotropic_dry
+from .friction import _Scaled, anisotropic_dry
 from .models import DEFAULT_STEPS, GRAVITY, DiscreteCrawler
 from .sampled import SampledCrawler, build_sampled
 from .schedules import PiecewiseLinear
@@ -245,6 +245,3 @@ class DiscreteGaitSpace:
         return DiscreteCrawler(
             masses=(self.mass * ctx.mass_scale,) * self.n_masses, friction=laws, period=self.period, links=links, slope=ctx.slope
         )
-
-
-from .friction import _Scaled  # noqa: E402  (private helper shared with friction laws)

@@ -177,7 +177,6 @@ class SampledCrawler:
                 "cond:Dcoer fails and there is no attractor (e.g. a slope steeper than the friction allows, "
                 "or no friction at all)"
             )
-        r = np.zeros(self.n_gaits)
         A_near = (h * (base + (self.psi_scale * psi_all[:, None, :]).sum(axis=2)) / M).sum(axis=1)
         A = np.where(A_near < 0, A_near, A_far)
         r = np.where(A_near < 0, 0.0, self._psi_reach())
