@@ -8,12 +8,14 @@ where a contact's slip vanishes. The flow on a step is therefore integrated *exa
 event to event: between breakpoints ``v' = a - b v`` has a closed form, the time a
 breakpoint is reached is a logarithm, and at a breakpoint where ``G`` jumps across 0 the
 contact sticks (``v = -w_i`` exactly) for the rest of the step. No smoothing, no
-iteration, no tolerance. The derivative of the Poincare map is propagated alongside
-(``exp(-b tau)`` on each segment, the saltation ratio at each crossing, 0 once a contact
-sticks).
+iteration, no tolerance. The derivatives of the Poincare map and of the displacement are
+propagated alongside (``exp(-b tau)`` on each segment, the saltation ratio at each
+crossing, 0 once a contact sticks).
 
-Arrays for one gait ``g`` are views ``X[g]``; shapes: N steps, P point contacts,
-R ramp cells (continuous bodies), L Stribeck knots.
+``build_tables`` turns the data of each step into one row of a packed table (``TABLE``
+below): the sorted breakpoints of ``G`` and its coefficients ``(a_j, b_j)`` on every
+interval between them, per unit mass. The integrator then reads scalars from one
+contiguous row per step and never loops over contacts to evaluate ``G``.
 """
 
 from __future__ import annotations
@@ -29,79 +31,35 @@ STATUS_PERIODS = 2  # a bounded search ran out of periods
 
 _INF = np.inf
 
-
-@njit(cache=True, inline="always", error_model="numpy")
-def _psi_eval(u, uu, vv, n):
-    """Value and slope of the piecewise-linear table (uu, vv)[:n] at u (constant outside)."""
-    if u <= uu[0]:
-        return vv[0], 0.0
-    if u >= uu[n - 1]:
-        return vv[n - 1], 0.0
-    lo = 0
-    hi = n - 1
-    while hi - lo > 1:
-        mid = (lo + hi) // 2
-        if uu[mid] <= u:
-            lo = mid
-        else:
-            hi = mid
-    slope = (vv[hi] - vv[lo]) / (uu[hi] - uu[lo])
-    return vv[lo] + slope * (u - uu[lo]), slope
+TABLE = """Columns of a table row (step k), for K breakpoints and P point contacts:
+    [0, K)                  breakpoints of G, ascending, padded with +inf
+    A  = [K, 2K + 1)        a_j: G(v) = a_j - b_j v on interval j (between breakpoints j - 1 and j), 1/M included
+    B  = [2K + 1, 3K + 2)   b_j
+    E  = [3K + 2, 4K + 3)   exp(-b_j h): the flow over a whole step without events, precomputed
+    P1 = [4K + 3, 5K + 4)   (1 - exp(-b_j h)) / b_j
+    P2 = [5K + 4, 6K + 5)   (h - P1_j) / b_j
+    GM = 6K + 5             |load| plus every dry force, over M (the jump a stuck contact can follow, per s)
+    W  = [6K + 6, 6K + 6 + P)   w_i, the slip offset of contact i
+    DRY = [6K + 6 + P, ...)     (mu_i^+ + mu_i^-) / M: positive where contact i can stick
+"""
 
 
-@njit(cache=True, inline="always", error_model="numpy")
-def _regime(v, side, k, w, mup, mum, cp, cm, wa, wb, rmp, rmm, a0, b0):
-    """Coefficients (a, b) of G = a - b v on the open side ``side`` (+1/-1) of v (unscaled by M)."""
-    a = a0
-    b = b0
-    for i in range(w.shape[1]):
-        u = v + w[k, i]
-        if u > 0.0 or (u == 0.0 and side > 0):
-            a -= mup[k, i] + cp[k, i] * w[k, i]
-            b += cp[k, i]
-        else:
-            a += mum[k, i] - cm[k, i] * w[k, i]
-            b += cm[k, i]
-    for j in range(wa.shape[1]):
-        # conditional expressions: numba's float max/min defeat the optimiser here (45 ns vs 3 ns)
-        lo = -(wa[k, j] if wa[k, j] > wb[k, j] else wb[k, j])
-        hi = -(wa[k, j] if wa[k, j] < wb[k, j] else wb[k, j])
-        if v > hi or (v == hi and side > 0):
-            a -= rmp[k, j]
-        elif v < lo or (v == lo and side < 0):
-            a += rmm[k, j]
-        else:
-            s = (rmm[k, j] + rmp[k, j]) / (hi - lo)
-            a += rmm[k, j] + s * lo
-            b += s
-    return a, b
+def table_width(n_breakpoints: int, n_contacts: int) -> int:
+    return 6 * n_breakpoints + 6 + 2 * n_contacts
+
+
+@njit(cache=True, inline="always")
+def _dims(D, sps):
+    P = sps.shape[1]
+    K = (D.shape[1] - 6 - 2 * P) // 6
+    return P, K
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _next_breakpoint(v, up, k, w, kink, wa, wb):
-    best = _INF if up else -_INF
-    for i in range(w.shape[1]):
-        if kink[i]:
-            bp = -w[k, i]
-            if up and v < bp < best:
-                best = bp
-            elif (not up) and best < bp < v:
-                best = bp
-    for j in range(wa.shape[1]):
-        for bp in (-wa[k, j], -wb[k, j]):
-            if up and v < bp < best:
-                best = bp
-            elif (not up) and best < bp < v:
-                best = bp
-    return best
-
-
-@njit(cache=True, inline="always", error_model="numpy")
-def _advance(v, a, b, tau):
-    """State after ``tau`` under v' = a - b v: (v_end, integral of v, d v_end / d v)."""
-    g = a - b * v
+def _flow_coefficients(b, tau):
+    """(exp(-b tau), (1 - exp(-b tau)) / b, (tau - that) / b): v' = a - b v over tau in closed form."""
     if b == 0.0:
-        return v + g * tau, v * tau + 0.5 * g * tau * tau, 1.0
+        return 1.0, tau, 0.5 * tau * tau
     bt = b * tau
     em1 = math.expm1(-bt)
     phi1 = -em1 / b
@@ -109,7 +67,144 @@ def _advance(v, a, b, tau):
         phi2 = tau * tau * (0.5 - bt / 6.0 + bt * bt / 24.0)
     else:
         phi2 = (tau - phi1) / b
-    return v + g * phi1, v * tau + g * phi2, 1.0 + em1
+    return 1.0 + em1, phi1, phi2
+
+
+@njit(cache=True, error_model="numpy")
+def build_tables(h, M, B, w, mup, mum, cp, cm, wa, wb, rmp, rmm):
+    """Packed per-step tables of G, shape (G, N, table_width(P + 2R, P)); see ``TABLE``."""
+    G, N, P = w.shape
+    R = wa.shape[2]
+    K = P + 2 * R
+    D = np.empty((G, N, 6 * K + 6 + 2 * P))  # table_width(K, P)
+    val = np.empty(K)
+    own = np.empty(K, dtype=np.int64)
+    pos = np.empty(P + 2 * R, dtype=np.int64)
+    for g in range(G):
+        inv = 1.0 / M[g]
+        for k in range(N):
+            # breakpoints with their owners: contact i, or ramp r's lower (P + 2r) / upper (P + 2r + 1) end
+            nb = 0
+            for i in range(P):
+                if mup[g, k, i] + mum[g, k, i] > 0.0 or cp[g, k, i] != cm[g, k, i]:
+                    val[nb] = -w[g, k, i]
+                    own[nb] = i
+                    nb += 1
+            for r in range(R):
+                if rmp[g, k, r] + rmm[g, k, r] > 0.0:
+                    lo = -(wa[g, k, r] if wa[g, k, r] > wb[g, k, r] else wb[g, k, r])
+                    hi = -(wa[g, k, r] if wa[g, k, r] < wb[g, k, r] else wb[g, k, r])
+                    val[nb] = lo
+                    own[nb] = P + 2 * r
+                    val[nb + 1] = hi
+                    own[nb + 1] = P + 2 * r + 1
+                    nb += 2
+            for j in range(1, nb):  # insertion sort; stable, so a ramp's ends keep their order on ties
+                x = val[j]
+                o = own[j]
+                m = j - 1
+                while m >= 0 and val[m] > x:
+                    val[m + 1] = val[m]
+                    own[m + 1] = own[m]
+                    m -= 1
+                val[m + 1] = x
+                own[m + 1] = o
+            for j in range(P + 2 * R):
+                pos[j] = K
+            for j in range(nb):
+                pos[own[j]] = j
+            for j in range(K):
+                D[g, k, j] = val[j] if j < nb else _INF
+            # interval j lies right of the breakpoints with sorted index < j: classify by index, not by
+            # value, so that tied breakpoints (empty intervals, never used) cannot confuse a side
+            for j in range(K + 1):
+                a = B[g, k]
+                b = 0.0
+                for i in range(P):
+                    if pos[i] == K:
+                        a -= cp[g, k, i] * w[g, k, i]
+                        b += cp[g, k, i]
+                    elif pos[i] < j:
+                        a -= mup[g, k, i] + cp[g, k, i] * w[g, k, i]
+                        b += cp[g, k, i]
+                    else:
+                        a += mum[g, k, i] - cm[g, k, i] * w[g, k, i]
+                        b += cm[g, k, i]
+                for r in range(R):
+                    pl = pos[P + 2 * r]
+                    if pl == K:
+                        continue
+                    ph = pos[P + 2 * r + 1]
+                    if ph < j:
+                        a -= rmp[g, k, r]
+                    elif pl >= j:
+                        a += rmm[g, k, r]
+                    else:
+                        lo = val[pl]
+                        hi = val[ph]
+                        s = (rmm[g, k, r] + rmp[g, k, r]) / (hi - lo) if hi > lo else 0.0
+                        a += rmm[g, k, r] + s * lo
+                        b += s
+                e, phi1, phi2 = _flow_coefficients(b * inv, h[g])
+                D[g, k, K + j] = a * inv
+                D[g, k, 2 * K + 1 + j] = b * inv
+                D[g, k, 3 * K + 2 + j] = e
+                D[g, k, 4 * K + 3 + j] = phi1
+                D[g, k, 5 * K + 4 + j] = phi2
+            gmax = B[g, k] if B[g, k] > 0.0 else -B[g, k]
+            for i in range(P):
+                gmax += mup[g, k, i] + mum[g, k, i]
+            for r in range(R):
+                gmax += rmp[g, k, r] + rmm[g, k, r]
+            D[g, k, 6 * K + 5] = gmax * inv
+            for i in range(P):
+                D[g, k, 6 * K + 6 + i] = w[g, k, i]
+                D[g, k, 6 * K + 6 + P + i] = (mup[g, k, i] + mum[g, k, i]) * inv
+    return D
+
+
+@njit(cache=True, error_model="numpy")
+def _psi_eval(u, uu, vv, i, n):
+    """Value and slope of contact i's piecewise-linear table (uu, vv)[i, :n] at u (constant outside)."""
+    if u <= uu[i, 0]:
+        return vv[i, 0], 0.0
+    if u >= uu[i, n - 1]:
+        return vv[i, n - 1], 0.0
+    lo = 0
+    hi = n - 1
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        if uu[i, mid] <= u:
+            lo = mid
+        else:
+            hi = mid
+    slope = (vv[i, hi] - vv[i, lo]) / (uu[i, hi] - uu[i, lo])
+    return vv[i, lo] + slope * (u - uu[i, lo]), slope
+
+
+@njit(cache=True, error_model="numpy")
+def _psi_linear(v, k, D, W, sps, psu, psv, psn):
+    """The Stribeck part linearised at v, per unit mass: G gets a0 - b0 v from it."""
+    a0 = 0.0
+    b0 = 0.0
+    for i in range(sps.shape[1]):
+        if psn[i] > 0 and sps[k, i] != 0.0:
+            val, slope = _psi_eval(v + D[k, W + i], psu, psv, i, psn[i])
+            a0 += sps[k, i] * (val - slope * v)
+            b0 -= sps[k, i] * slope
+    return a0, b0
+
+
+@njit(cache=True, error_model="numpy")
+def _locate(v, k, D, K):
+    """(number of breakpoints < v, number <= v): the intervals left and right of v."""
+    jl = 0
+    while jl < K and D[k, jl] < v:
+        jl += 1
+    jr = jl
+    while jr < K and D[k, jr] == v:
+        jr += 1
+    return jl, jr
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -130,224 +225,235 @@ def _hit_time(v, a, b, target):
     return t if t > 0 else _INF
 
 
-@njit(cache=True, inline="always", error_model="numpy")
-def _psi_linear(v, k, B, w, ps, psu, psv, psn):
-    """Load plus the Stribeck part linearised at v: G gets a0 - b0 v from them."""
-    a0 = B[k]
-    b0 = 0.0
-    for i in range(w.shape[1]):
-        if psn[i] > 0 and ps[k, i] != 0.0:
-            val, slope = _psi_eval(v + w[k, i], psu[i], psv[i], psn[i])
-            a0 += ps[k, i] * (val - slope * v)
-            b0 -= ps[k, i] * slope
-    return a0, b0
+@njit(cache=True, error_model="numpy")
+def _stuck_contact(v, kp, D, P, K):
+    """The contact that sticks at the end of step kp (v = -w_i there, with dry friction), or -1."""
+    W = 6 * K + 6
+    for i in range(P):
+        if D[kp, W + P + i] > 0.0 and v + D[kp, W + i] == 0.0:
+            return i
+    return -1
 
 
-@njit(cache=True, inline="always", error_model="numpy")
-def _continued_stick(v, k, kp, h, M, B, w, kink, mup, mum, cp, cm, ps, psu, psv, psn, wa, wb, rmp, rmm):
-    """Carry a contact that stuck through the end of step kp into step k.
+@njit(cache=True, error_model="numpy")
+def _stays_stuck(c, k, kp, kn, h, D, K, a0, b0):
+    """Whether contact c, stuck at the end of step kp, sticks through step k.
 
-    A contact sticking across a smooth part of the shape follows ``v = -z_i'(t)``; the
-    step-wise constant ``w`` makes it jump at the node. If the contact can stick under
-    the new data (``-z_i'' in G(-w_i)``) and the jump is one a stuck contact can follow (``|dw| <= h G_max``, which
-    excludes kinks like ``ex:dry``'s triangle wave), it sticks the whole step (returns
-    the new velocity, True). If it unsticks here, the slip starts from the node value
-    ``-(w_kp + w_k) / 2`` (second order). Otherwise v is returned unchanged.
+    A contact sticking across a smooth part of the shape follows ``v = -z_c'(t)``; the
+    step-wise constant ``w`` makes it jump at the node. It sticks the whole step if it
+    can under the new data (``-z_c'' in G(-w_c)``, with ``a0 - b0 v`` the Stribeck part
+    at ``-w_c``) and the jump is one a stuck contact can follow (``|dw| <= h G_max``,
+    which excludes kinks like ``ex:dry``'s triangle wave).
     """
-    p = w.shape[1]
-    c = -1
-    for i in range(p):
-        if kink[i] and mup[kp, i] + mum[kp, i] > 0.0 and v + w[kp, i] == 0.0:
-            c = i
-            break
-    if c < 0:
-        return v, False
-    gmax = B[k] if B[k] > 0.0 else -B[k]
-    for i in range(p):
-        gmax += mup[k, i] + mum[k, i]
-    for j in range(wa.shape[1]):
-        gmax += rmp[k, j] + rmm[k, j]
-    gmax /= M
-    dw = w[k, c] - w[kp, c]
-    if dw > h * gmax or -dw > h * gmax:
-        return v, False
-    vc = -w[k, c]
+    W = 6 * K + 6
+    dw = D[k, W + c] - D[kp, W + c]
+    lim = h * D[k, 6 * K + 5]
+    if dw > lim or -dw > lim:
+        return False
+    vc = -D[k, W + c]
     # sticking on, v must accelerate like -z_c'' (centred difference at step k)
-    kn = k + 1 if k + 1 < w.shape[0] else 0
-    required = -(w[kn, c] - w[kp, c]) / (2.0 * h)
-    a0, b0 = _psi_linear(vc, k, B, w, ps, psu, psv, psn)
-    ap, bp = _regime(vc, 1, k, w, mup, mum, cp, cm, wa, wb, rmp, rmm, a0, b0)
-    gp = (ap - bp * vc) / M
-    gm = gp + (mup[k, c] + mum[k, c]) / M
-    if gm >= required >= gp and gm > gp:
-        return vc, True
-    return v, False
+    required = -(D[kn, W + c] - D[kp, W + c]) / (2.0 * h)
+    jl, jr = _locate(vc, k, D, K)
+    gp = D[k, K + jr] + a0 - (D[k, 2 * K + 1 + jr] + b0) * vc
+    gm = D[k, K + jl] + a0 - (D[k, 2 * K + 1 + jl] + b0) * vc
+    return gm >= required >= gp and gm > gp
 
 
-@njit(cache=True, inline="always", error_model="numpy")
-def _step(v, k, kp, h, M, B, w, kink, mup, mum, cp, cm, ps, psu, psv, psn, wa, wb, rmp, rmm, max_events):
-    """One step of length h from velocity v (kp: the previous step, periodically).
+@njit(cache=True, error_model="numpy")
+def _step(v, k, kp, kn, h, D, K, c, a0, b0, a0c, b0c, max_events):
+    """One step of length h from velocity v (kp, kn: the previous and next step, periodically).
 
-    Returns (v1, integral of v, dv1/dv, stuck, status).
+    ``c``: the contact stuck at the end of step kp (or -1); ``a0 - b0 v``: the Stribeck part
+    linearised at v, and ``a0c, b0c`` at ``-w_c`` (zeros without Stribeck friction).
+    Returns (v1, integral of v, dv1/dv, d integral/dv, status).
     """
-    v, held = _continued_stick(v, k, kp, h, M, B, w, kink, mup, mum, cp, cm, ps, psu, psv, psn, wa, wb, rmp, rmm)
-    if held:
-        return v, v * h, 0.0, True, STATUS_OK
-    a0, b0 = _psi_linear(v, k, B, w, ps, psu, psv, psn)
+    if c >= 0 and _stays_stuck(c, k, kp, kn, h, D, K, a0c, b0c):
+        vc = -D[k, 6 * K + 6 + c]
+        return vc, vc * h, 0.0, 0.0, STATUS_OK
+    A = K
+    Bc = 2 * K + 1
     tau = h
     x = 0.0
     d = 1.0
+    xd = 0.0
+    side = 0
+    g_before = 0.0
     for _ in range(max_events):
-        ap, bp = _regime(v, 1, k, w, mup, mum, cp, cm, wa, wb, rmp, rmm, a0, b0)
-        gp = ap - bp * v
+        jl, jr = _locate(v, k, D, K)
+        ar = D[k, A + jr] + a0
+        br = D[k, Bc + jr] + b0
+        gp = ar - br * v
         if gp > 0.0:
-            up = True
-            a, b = ap, bp
+            j = jr
+            a, b = ar, br
+            target = D[k, jr] if jr < K else _INF
+            if side > 0 and g_before != 0.0:
+                d *= gp / g_before  # saltation ratio of the crossing just made
+            side = 1
         else:
-            am, bm = _regime(v, -1, k, w, mup, mum, cp, cm, wa, wb, rmp, rmm, a0, b0)
-            gm = am - bm * v
+            al = D[k, A + jl] + a0
+            bl = D[k, Bc + jl] + b0
+            gm = al - bl * v
             if gm < 0.0:
-                up = False
-                a, b = am, bm
+                j = jl
+                a, b = al, bl
+                target = D[k, jl - 1] if jl > 0 else -_INF
+                if side < 0 and g_before != 0.0:
+                    d *= gm / g_before
+                side = -1
+            elif gm > gp:
+                # G jumps across 0 here: the contact sticks until the step ends
+                return v, x + v * tau, 0.0, xd, STATUS_OK
             else:
-                # 0 in G(v): rest (sticking if G jumps here) until the step ends
-                if gm > gp:
-                    d = 0.0
-                else:
-                    d *= math.exp(-bp / M * tau)
-                return v, x + v * tau, d, True, STATUS_OK
-        target = _next_breakpoint(v, up, k, w, kink, wa, wb)
-        t_hit = _hit_time(v, a / M, b / M, target)
+                j = jr  # G = 0 on both sides: an equilibrium of the smooth flow
+                a, b = ar, br
+                target = _INF
+                side = 1
+        g = a - b * v
+        if tau == h and b0 == 0.0:
+            e, phi1, phi2 = D[k, 3 * K + 2 + j], D[k, 4 * K + 3 + j], D[k, 5 * K + 4 + j]
+        else:
+            e, phi1, phi2 = _flow_coefficients(b, tau)
+        # v moves monotonically to v + g phi1 (b >= 0 outside Stribeck parts): a target beyond is not reached
+        if b >= 0.0 and (target > v + g * phi1 if side > 0 else target < v + g * phi1):
+            t_hit = _INF
+        else:
+            t_hit = _hit_time(v, a, b, target)
         if t_hit >= tau:
-            v1, dx, e = _advance(v, a / M, b / M, tau)
-            return v1, x + dx, d * e, False, STATUS_OK
-        v1, dx, e = _advance(v, a / M, b / M, t_hit)
-        x += dx
+            return v + g * phi1, x + v * tau + g * phi2, d * e, xd + d * phi1, STATUS_OK
+        e, phi1, phi2 = _flow_coefficients(b, t_hit)
+        x += v * t_hit + g * phi2
+        xd += d * phi1
         d *= e
         tau -= t_hit
+        g_before = a - b * target
         v = target
-        # saltation ratio G_after / G_before for the crossing (0 or negative: it sticks next)
-        side = 1 if up else -1
-        a2, b2 = _regime(v, side, k, w, mup, mum, cp, cm, wa, wb, rmp, rmm, a0, b0)
-        g_before = a - b * v
-        g_after = a2 - b2 * v
-        if g_after * side > 0.0 and g_before != 0.0:
-            d *= g_after / g_before
-    return v, x, d, False, STATUS_EVENTS
+    return v, x, d, xd, STATUS_EVENTS
+
+
+MODE_PLAIN = 0
+MODE_RECORD = 1  # keep every step's (v end, displacement, dv, d displacement) in rec
+MODE_JOIN = 2  # record, and stop once the state equals the recorded one at a step end
 
 
 @njit(cache=True, error_model="numpy")
-def period_map(v, T, M, B, w, kink, mup, mum, cp, cm, ps, psu, psv, psn, wa, wb, rmp, rmm):
-    """Poincare map of one gait: (v(T), xbar(T) - xbar(0), dv(T)/dv(0), status)."""
-    n = w.shape[0]
-    h = T / n
-    max_events = 2 * (w.shape[1] + 2 * wa.shape[1]) + 4
+def _run(v, periods, h, D, stri, sps, psu, psv, psn, rec, mode):
+    """Integrate ``periods`` periods from v: (v end, displacement, dv/dv0, d displacement/dv0, status).
+
+    ``rec`` has shape (4, periods * N) (rows: v at each step end, the step's displacement,
+    its dv1/dv and d displacement/dv); size 0 in ``MODE_PLAIN``. In ``MODE_JOIN`` (one period)
+    the motion ends where it meets the recorded one at a step end: the state at a step end
+    is only v, so from there on both are the same motion and the record supplies the rest
+    exactly. Two motions meet when a contact sticks in both, so near a cycle reached in
+    finite time an evaluation costs a few steps instead of a period. The record then
+    describes this motion.
+    """
+    P, K = _dims(D, sps)
+    n = D.shape[0]
+    W = 6 * K + 6
+    max_events = 2 * K + 4
     x = 0.0
     d = 1.0
-    for k in range(n):
-        v, dx, dk, _, status = _step(
-            v, k, k - 1 if k > 0 else n - 1, h, M, B, w, kink, mup, mum, cp, cm, ps, psu, psv, psn, wa, wb, rmp, rmm, max_events
-        )
-        if status != STATUS_OK:
-            return v, x, d, status
-        x += dx
-        d *= dk
-    return v, x, d, STATUS_OK
+    xd = 0.0
+    for q in range(periods):
+        for k in range(n):
+            kp = k - 1 if k > 0 else n - 1
+            kn = k + 1 if k + 1 < n else 0
+            c = _stuck_contact(v, kp, D, P, K)
+            a0 = 0.0
+            b0 = 0.0
+            a0c = 0.0
+            b0c = 0.0
+            if stri:
+                a0, b0 = _psi_linear(v, k, D, W, sps, psu, psv, psn)
+                if c >= 0:
+                    a0c, b0c = _psi_linear(-D[k, W + c], k, D, W, sps, psu, psv, psn)
+            v, dx, dk, dq, status = _step(v, k, kp, kn, h, D, K, c, a0, b0, a0c, b0c, max_events)
+            if status != STATUS_OK:
+                return v, x, d, xd, status
+            x += dx
+            xd += d * dq
+            d *= dk
+            if mode == MODE_PLAIN:
+                continue
+            j = q * n + k
+            if mode == MODE_JOIN and v == rec[0, j]:
+                rec[1, j] = dx
+                rec[2, j] = dk
+                rec[3, j] = dq
+                for m in range(j + 1, n):
+                    x += rec[1, m]
+                    xd += d * rec[3, m]
+                    d *= rec[2, m]
+                return rec[0, n - 1], x, d, xd, STATUS_OK
+            rec[0, j] = v
+            rec[1, j] = dx
+            rec[2, j] = dk
+            rec[3, j] = dq
+    return v, x, d, xd, STATUS_OK
 
 
 @njit(cache=True, error_model="numpy")
-def period_map_batch(gait, v0, T, M, B, w, kink, mup, mum, cp, cm, ps, psu, psv, psn, wa, wb, rmp, rmm):
+def period_map(v, h, D, stri, sps, psu, psv, psn):
+    """Poincare map of one gait: (v(T), xbar(T) - xbar(0), dv(T)/dv(0), d displacement / dv(0), status)."""
+    return _run(v, 1, h, D, stri, sps, psu, psv, psn, np.empty((4, 0)), MODE_PLAIN)
+
+
+@njit(cache=True, error_model="numpy")
+def period_map_batch(gait, v0, h, D, stri, sps, psu, psv, psn):
     """``period_map`` for pairs (gait[j], v0[j]); returns arrays v(T), displacement, derivative, status."""
     m = v0.shape[0]
     vT = np.empty(m)
     dx = np.empty(m)
     dv = np.empty(m)
     st = np.zeros(m, dtype=np.int64)
+    none = np.empty((4, 0))
     for j in range(m):
         g = gait[j]
-        vT[j], dx[j], dv[j], st[j] = period_map(
-            v0[j],
-            T[g],
-            M[g],
-            B[g],
-            w[g],
-            kink[g],
-            mup[g],
-            mum[g],
-            cp[g],
-            cm[g],
-            ps[g],
-            psu[g],
-            psv[g],
-            psn[g],
-            wa[g],
-            wb[g],
-            rmp[g],
-            rmm[g],
+        vT[j], dx[j], dv[j], _, st[j] = _run(
+            v0[j], 1, h[g], D[g], stri[g], sps[g], psu[g], psv[g], psn[g], none, MODE_PLAIN
         )
     return vT, dx, dv, st
 
 
 @njit(cache=True, error_model="numpy")
-def trajectory(v, periods, T, M, B, w, kink, mup, mum, cp, cm, ps, psu, psv, psn, wa, wb, rmp, rmm):
+def trajectory(v, periods, h, D, stri, sps, psu, psv, psn):
     """Velocity and displacement at every step end over ``periods`` periods, and stuck contacts."""
-    n = w.shape[0]
-    h = T / n
-    p = w.shape[1]
-    max_events = 2 * (p + 2 * wa.shape[1]) + 4
+    P, K = _dims(D, sps)
+    n = D.shape[0]
+    W = 6 * K + 6
+    rec = np.empty((4, periods * n))
+    _, _, _, _, status = _run(v, periods, h, D, stri, sps, psu, psv, psn, rec, MODE_RECORD)
     vs = np.empty(periods * n + 1)
     xs = np.empty(periods * n + 1)
-    stuck = np.zeros((periods * n + 1, p), dtype=np.bool_)
+    stuck = np.zeros((periods * n + 1, P), dtype=np.bool_)
     vs[0] = v
     xs[0] = 0.0
-    for i in range(p):
-        stuck[0, i] = kink[i] and v + w[0, i] == 0.0
-    x = 0.0
-    for q in range(periods):
-        for k in range(n):
-            v, dx, _, _, status = _step(
-                v,
-                k,
-                k - 1 if k > 0 else n - 1,
-                h,
-                M,
-                B,
-                w,
-                kink,
-                mup,
-                mum,
-                cp,
-                cm,
-                ps,
-                psu,
-                psv,
-                psn,
-                wa,
-                wb,
-                rmp,
-                rmm,
-                max_events,
-            )
-            if status != STATUS_OK:
-                return vs, xs, stuck, status
-            x += dx
-            j = q * n + k + 1
-            vs[j] = v
-            xs[j] = x
-            for i in range(p):
-                stuck[j, i] = (mup[k, i] + mum[k, i] > 0.0) and v + w[k, i] == 0.0
-    return vs, xs, stuck, STATUS_OK
+    for i in range(P):
+        stuck[0, i] = D[n - 1, W + P + i] > 0.0 and v + D[n - 1, W + i] == 0.0
+    for j in range(periods * n):
+        k = j % n
+        vs[j + 1] = rec[0, j]
+        xs[j + 1] = xs[j] + rec[1, j]
+        for i in range(P):
+            stuck[j + 1, i] = D[k, W + P + i] > 0.0 and rec[0, j] + D[k, W + i] == 0.0
+    return vs, xs, stuck, status
 
 
 @njit(cache=True, error_model="numpy")
-def _search_edge(
-    lo, hi, want_low, g_tol, probe, max_periods, T, M, B, w, kink, mup, mum, cp, cm, ps, psu, psv, psn, wa, wb, rmp, rmm
-):
+def _phi(v, h, D, stri, sps, psu, psv, psn, rec, joined):
+    """Poincare map inside a search: joins the previous evaluation's motion (``rec``) when it can."""
+    return _run(v, 1, h, D, stri, sps, psu, psv, psn, rec, MODE_JOIN if joined else MODE_RECORD)
+
+
+@njit(cache=True, error_model="numpy")
+def _search_edge(lo, hi, want_low, g_tol, probe, max_periods, h, D, stri, sps, psu, psv, psn, rec):
     """Edge of the fixed-point interval of a non-increasing g = Phi - id inside [lo, hi].
 
     ``want_low``: find alpha = inf{g <= g_tol} with g(lo) > g_tol; else beta = sup{g >= -g_tol}
     with g(hi) < -g_tol. Newton proposals from the outer end, a probe just beyond each
-    proposal, bisection otherwise. Returns (edge, periods used, status).
+    proposal, bisection otherwise. ``rec`` holds a recorded motion of this gait.
+    Returns (edge, periods used, status).
     """
     used = 0
     out = lo if want_low else hi
@@ -356,7 +462,7 @@ def _search_edge(
         if used >= max_periods:
             return 0.5 * (lo + hi), used, STATUS_PERIODS
         if newton:
-            vT, _, d, _ = period_map(out, T, M, B, w, kink, mup, mum, cp, cm, ps, psu, psv, psn, wa, wb, rmp, rmm)
+            vT, _, d, _, _ = _phi(out, h, D, stri, sps, psu, psv, psn, rec, True)
             used += 1
             gv = vT - out
             cand = out + gv / (1.0 - d) if d < 1.0 else 0.5 * (lo + hi)
@@ -364,7 +470,7 @@ def _search_edge(
                 cand = 0.5 * (lo + hi)
         else:
             cand = 0.5 * (lo + hi)
-        vT, _, _, _ = period_map(cand, T, M, B, w, kink, mup, mum, cp, cm, ps, psu, psv, psn, wa, wb, rmp, rmm)
+        vT, _, _, _, _ = _phi(cand, h, D, stri, sps, psu, psv, psn, rec, True)
         used += 1
         gc = vT - cand
         outside = gc > g_tol if want_low else gc < -g_tol
@@ -382,7 +488,7 @@ def _search_edge(
             # probe just beyond the proposal: closes the bracket when the proposal was exact
             pr = cand - probe if want_low else cand + probe
             if lo < pr < hi:
-                vT, _, _, _ = period_map(pr, T, M, B, w, kink, mup, mum, cp, cm, ps, psu, psv, psn, wa, wb, rmp, rmm)
+                vT, _, _, _, _ = _phi(pr, h, D, stri, sps, psu, psv, psn, rec, True)
                 used += 1
                 gp = vT - pr
                 if (gp > g_tol) if want_low else (gp < -g_tol):
@@ -396,26 +502,26 @@ def _search_edge(
 
 
 @njit(cache=True, error_model="numpy")
-def monotone_attractor(
-    v_lo, v_hi, v_tol, g_tol, width_tol, max_periods, T, M, B, w, kink, mup, mum, cp, cm, ps, psu, psv, psn, wa, wb, rmp, rmm
-):
+def monotone_attractor(v_start, v_lo, v_hi, v_tol, g_tol, width_tol, max_periods, h, D, stri, sps, psu, psv, psn, rec):
     """Attractor [alpha, beta] of a gait with monotone friction (g = Phi - id non-increasing).
 
-    Safeguarded Newton finds one fixed point; two probes at +-width_tol/2 certify that the
-    fixed-point interval is narrower than width_tol, else both edges are searched.
+    Safeguarded Newton from ``v_start`` finds one fixed point; two probes at
+    ``+-width_tol / 2`` certify that the fixed-point interval is narrower than
+    ``width_tol``, else both edges are searched. Every evaluation after the first joins
+    the previous motion where it can (``MODE_JOIN``). ``rec``: scratch, shape (4, N).
     Returns alpha, beta, displacement over the cycles from alpha and beta, Phi'(alpha),
-    residual, periods, status.
+    residual, periods (Poincare-map evaluations), status.
     """
     lo = v_lo
     hi = v_hi
-    v = 0.5 * (lo + hi)
+    v = v_start if lo < v_start < hi else 0.5 * (lo + hi)
     used = 0
     root = np.nan
     dx_root = 0.0
     d_root = 1.0
     res = np.inf
     while used < max_periods:
-        vT, dx, d, st = period_map(v, T, M, B, w, kink, mup, mum, cp, cm, ps, psu, psv, psn, wa, wb, rmp, rmm)
+        vT, dx, d, _, st = _phi(v, h, D, stri, sps, psu, psv, psn, rec, used > 0)
         used += 1
         if st != STATUS_OK:
             return np.nan, np.nan, np.nan, np.nan, np.nan, np.inf, used, st
@@ -434,8 +540,8 @@ def monotone_attractor(
     if np.isnan(root):
         return np.nan, np.nan, np.nan, np.nan, np.nan, np.inf, used, STATUS_PERIODS
     eps = 0.5 * width_tol
-    vm, _, _, _ = period_map(root - eps, T, M, B, w, kink, mup, mum, cp, cm, ps, psu, psv, psn, wa, wb, rmp, rmm)
-    vp, _, _, _ = period_map(root + eps, T, M, B, w, kink, mup, mum, cp, cm, ps, psu, psv, psn, wa, wb, rmp, rmm)
+    vm, _, _, _, _ = _phi(root - eps, h, D, stri, sps, psu, psv, psn, rec, True)
+    vp, _, _, _, _ = _phi(root + eps, h, D, stri, sps, psu, psv, psn, rec, True)
     used += 2
     if vm - (root - eps) > g_tol and vp - (root + eps) < -g_tol:
         return root, root, dx_root, dx_root, d_root, res, used, STATUS_OK
@@ -445,64 +551,16 @@ def monotone_attractor(
         ua = 0
         sa = STATUS_OK
     else:
-        alpha, ua, sa = _search_edge(
-            lo,
-            root - eps,
-            True,
-            g_tol,
-            probe,
-            max_periods,
-            T,
-            M,
-            B,
-            w,
-            kink,
-            mup,
-            mum,
-            cp,
-            cm,
-            ps,
-            psu,
-            psv,
-            psn,
-            wa,
-            wb,
-            rmp,
-            rmm,
-        )
+        alpha, ua, sa = _search_edge(lo, root - eps, True, g_tol, probe, max_periods, h, D, stri, sps, psu, psv, psn, rec)
     if vp - (root + eps) < -g_tol:
         beta = root
         ub = 0
         sb = STATUS_OK
     else:
-        beta, ub, sb = _search_edge(
-            root + eps,
-            hi,
-            False,
-            g_tol,
-            probe,
-            max_periods,
-            T,
-            M,
-            B,
-            w,
-            kink,
-            mup,
-            mum,
-            cp,
-            cm,
-            ps,
-            psu,
-            psv,
-            psn,
-            wa,
-            wb,
-            rmp,
-            rmm,
-        )
+        beta, ub, sb = _search_edge(root + eps, hi, False, g_tol, probe, max_periods, h, D, stri, sps, psu, psv, psn, rec)
     used += ua + ub
-    va, dxa, da, _ = period_map(alpha, T, M, B, w, kink, mup, mum, cp, cm, ps, psu, psv, psn, wa, wb, rmp, rmm)
-    vb, dxb, _, _ = period_map(beta, T, M, B, w, kink, mup, mum, cp, cm, ps, psu, psv, psn, wa, wb, rmp, rmm)
+    va, dxa, da, _, _ = _phi(alpha, h, D, stri, sps, psu, psv, psn, rec, True)
+    vb, dxb, _, _, _ = _phi(beta, h, D, stri, sps, psu, psv, psn, rec, True)
     used += 2
     res = abs(va - alpha) if abs(va - alpha) > abs(vb - beta) else abs(vb - beta)
     status = sa if sa != STATUS_OK else sb
@@ -510,39 +568,30 @@ def monotone_attractor(
 
 
 @njit(cache=True, error_model="numpy")
-def monotone_attractor_batch(
-    v_lo, v_hi, v_tol, g_tol, width_tol, max_periods, T, M, B, w, kink, mup, mum, cp, cm, ps, psu, psv, psn, wa, wb, rmp, rmm
-):
-    """``monotone_attractor`` for every gait of a batch; tolerances are per gait, shape (G,)."""
-    G = T.shape[0]
+def monotone_attractor_batch(v_start, v_lo, v_hi, v_tol, g_tol, width_tol, max_periods, h, D, stri, sps, psu, psv, psn):
+    """``monotone_attractor`` for every gait of a batch; starts and tolerances are per gait, shape (G,)."""
+    G = h.shape[0]
     out = np.empty((G, 6))
     used = np.empty(G, dtype=np.int64)
     st = np.empty(G, dtype=np.int64)
+    rec = np.empty((4, D.shape[1]))
     for g in range(G):
         a, b, dxa, dxb, da, res, u, s = monotone_attractor(
+            v_start[g],
             v_lo[g],
             v_hi[g],
             v_tol[g],
             g_tol[g],
             width_tol[g],
             max_periods,
-            T[g],
-            M[g],
-            B[g],
-            w[g],
-            kink[g],
-            mup[g],
-            mum[g],
-            cp[g],
-            cm[g],
-            ps[g],
+            h[g],
+            D[g],
+            stri[g],
+            sps[g],
             psu[g],
             psv[g],
             psn[g],
-            wa[g],
-            wb[g],
-            rmp[g],
-            rmm[g],
+            rec,
         )
         out[g, 0] = a
         out[g, 1] = b
@@ -553,3 +602,35 @@ def monotone_attractor_batch(
         used[g] = u
         st[g] = s
     return out, used, st
+
+
+@njit(cache=True, error_model="numpy")
+def cycle_displacement_batch(v_start, step_tol, max_periods, h, D, stri, sps, psu, psv, psn):
+    """Displacement over the (unique) cycle of each gait by Newton from ``v_start`` (G,).
+
+    Stops once the Newton step is below ``step_tol`` (G,) and corrects the displacement to
+    first order with the propagated d displacement / dv (error O(step^2); 0 when the cycle
+    is reached exactly). Used for the coarse pass of the Richardson extrapolation, started
+    from the fine cycle. Returns displacement (NaN where it failed), periods used, status.
+    """
+    G = h.shape[0]
+    x_out = np.full(G, np.nan)
+    used = np.zeros(G, dtype=np.int64)
+    st = np.zeros(G, dtype=np.int64)
+    rec = np.empty((4, D.shape[1]))
+    for g in range(G):
+        v = v_start[g]
+        st[g] = STATUS_PERIODS
+        while np.isfinite(v) and used[g] < max_periods:
+            vT, x, d, xd, s = _phi(v, h[g], D[g], stri[g], sps[g], psu[g], psv[g], psn[g], rec, used[g] > 0)
+            used[g] += 1
+            if s != STATUS_OK:
+                st[g] = s
+                break
+            step = (vT - v) / (1.0 - d) if d < 1.0 else vT - v
+            if abs(step) <= step_tol[g]:
+                x_out[g] = x + xd * step
+                st[g] = STATUS_OK
+                break
+            v += step
+    return x_out, used, st

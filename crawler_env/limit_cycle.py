@@ -307,7 +307,9 @@ def _batch(items: list[LimitCycle]) -> LimitCycleBatch:
 
 
 def _run_monotone(sampled: SampledCrawler, lo, hi, scale, tol: Tolerances):
+    start = np.zeros(sampled.n_gaits)  # from rest: one period usually lands on the cycle
     out, used, st = K.monotone_attractor_batch(
+        start,
         np.ascontiguousarray(lo),
         np.ascontiguousarray(hi),
         tol.residual * scale,

@@ -16,8 +16,11 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, fields
+from functools import cached_property
 
 import numpy as np
+
+from . import _kernels as K
 
 __all__ = ["SampledCrawler", "build_sampled", "stack_sampled"]
 
@@ -82,27 +85,32 @@ class SampledCrawler:
         peak = np.max(np.concatenate(parts + [np.zeros((self.n_gaits, 1))], axis=1), axis=1)
         return np.maximum(peak, 1e-3)
 
-    def kernel_args(self) -> tuple:
-        """Arrays in the order the kernels take them, after (T, M)."""
-        return (
-            self.period,
+    @cached_property
+    def _tables(self) -> tuple:
+        # built once per batch: the packed per-step tables of G (see ``_kernels.TABLE``)
+        h = np.ascontiguousarray(self.period / self.n_steps)
+        D = K.build_tables(
+            h,
             self.mass,
             self.load,
             self.w,
-            self.kink,
             self.mu_plus,
             self.mu_minus,
             self.c_plus,
             self.c_minus,
-            self.psi_scale,
-            self.psi_u,
-            self.psi_v,
-            self.psi_n,
             self.ramp_wa,
             self.ramp_wb,
             self.ramp_mu_plus,
             self.ramp_mu_minus,
         )
+        has_psi = (self.psi_n > 0)[:, None, :] & (self.psi_scale != 0)
+        sps = np.ascontiguousarray(np.where(has_psi, self.psi_scale, 0.0) / self.mass[:, None, None])
+        stri = np.ascontiguousarray(np.any(has_psi, axis=(1, 2)))
+        return (h, D, stri, sps, self.psi_u, self.psi_v, self.psi_n)
+
+    def kernel_args(self) -> tuple:
+        """Arrays in the order the kernels take them: step h (G,), tables, Stribeck data."""
+        return self._tables
 
     def gait(self, g: int) -> tuple:
         """Kernel arguments of gait g alone."""
