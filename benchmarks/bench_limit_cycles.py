@@ -20,6 +20,7 @@ from scipy.integrate import solve_ivp
 
 import crawler_env as ce
 from crawler_env.gaits import DiscreteGaitSpace
+from crawler_env.limit_cycle import CHUNK
 
 
 def baseline_average_velocity(sampled, g: int, eps: float = 1e-4, max_periods: int = 200) -> tuple[float, int]:
@@ -64,17 +65,25 @@ def main() -> None:
     space = DiscreteGaitSpace()
     rng = np.random.default_rng(args.seed)
     actions = rng.uniform(-1, 1, (args.gaits, space.dim))
-    ce.limit_cycles(space.sample(actions[:4]))  # compile (cached on disk after the first run)
+    space.limit_cycles(actions[:4])  # compile (cached on disk after the first run)
     t0 = time.perf_counter()
-    sampled = space.sample(actions)
+    res = space.limit_cycles(actions, from_rest=False)
     t1 = time.perf_counter()
-    res = ce.limit_cycles(sampled, from_rest=False)
-    t2 = time.perf_counter()
-    ours = args.gaits / (t2 - t0)
+    ours = args.gaits / (t1 - t0)
     print(
-        f"crawler_env: {args.gaits} gaits in {t2 - t0:.3f} s (decode+sample {t1 - t0:.3f} s, solve {t2 - t1:.3f} s): "
-        f"{ours:.0f} limit cycles/s with verdict; unique {res.unique.mean():.3f}, converged {res.converged.mean():.3f}, "
-        f"mean periods {res.periods.mean():.1f}"
+        f"crawler_env (space.limit_cycles: decode, sample, solve {CHUNK} gaits at a time): {args.gaits} gaits in "
+        f"{t1 - t0:.3f} s: {ours:.0f} limit cycles/s with verdict; unique {res.unique.mean():.3f}, "
+        f"converged {res.converged.mean():.3f}, mean periods {res.periods.mean():.1f}"
+    )
+    t2 = time.perf_counter()
+    sampled = space.sample(actions)
+    t3 = time.perf_counter()
+    whole = ce.limit_cycles(sampled, from_rest=False)
+    t4 = time.perf_counter()
+    assert np.array_equal(whole.velocity_low, res.velocity_low, equal_nan=True)
+    print(
+        f"  the same as one SampledCrawler: sample {t3 - t2:.3f} s, limit_cycles {t4 - t3:.3f} s: "
+        f"{args.gaits / (t4 - t2):.0f} limit cycles/s (identical results)"
     )
     times, errs = [], []
     for g in range(args.baseline_gaits):
@@ -83,6 +92,8 @@ def main() -> None:
         times.append(time.perf_counter() - tb)
         errs.append(abs(vb - res.velocity_low[g]) / abs(res.velocity_low[g]))
         print(f"  baseline gait {g}: {times[-1]:.2f} s, {periods} periods, v = {vb:.6f} vs ours {res.velocity_low[g]:.6f}")
+    if not times:
+        return
     per = float(np.mean(times))
     print(
         f"baseline (LSODA, tanh eps=1e-4): {per:.3f} s per gait = {1 / per:.2f} limit cycles/s; "

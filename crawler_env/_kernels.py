@@ -44,7 +44,8 @@ TABLE = """Columns of a table row (step k), for K breakpoints and P point contac
 """
 
 
-def table_width(n_breakpoints: int, n_contacts: int) -> int:
+@njit(cache=True)
+def table_width(n_breakpoints, n_contacts):
     return 6 * n_breakpoints + 6 + 2 * n_contacts
 
 
@@ -71,96 +72,146 @@ def _flow_coefficients(b, tau):
 
 
 @njit(cache=True, error_model="numpy")
-def build_tables(h, M, B, w, mup, mum, cp, cm, wa, wb, rmp, rmm):
-    """Packed per-step tables of G, shape (G, N, table_width(P + 2R, P)); see ``TABLE``."""
-    G, N, P = w.shape
+def _pick(a, g, k, i, merge):
+    """a[g, k, i] on the grid of ``merge`` (1 or 2) fine steps per step: pairs are averaged."""
+    if merge == 1:
+        return a[g, k, i]
+    return 0.5 * (a[g, 2 * k, i] + a[g, 2 * k + 1, i])
+
+
+@njit(cache=True, error_model="numpy")
+def fill_tables(g, merge, raw, D, sps):
+    """Gait g's packed table (see ``TABLE``) into D, shape (N / merge, C), and its Stribeck scales
+    over M into sps, shape (N / merge, P). ``raw``: the arrays of ``SampledCrawler.raw()``;
+    ``merge = 2`` builds the half-resolution gait (pairs of steps merged: w exactly, coefficients
+    averaged, as ``SampledCrawler.coarsened``). Returns whether the gait has a Stribeck part."""
+    T, M, load, w, mup, mum, cp, cm, ps, psu, psv, psn, wa, wb, rmp, rmm = raw
+    P = w.shape[2]
     R = wa.shape[2]
+    N = w.shape[1] // merge
     K = P + 2 * R
-    D = np.empty((G, N, 6 * K + 6 + 2 * P))  # table_width(K, P)
+    h = T[g] / N
+    inv = 1.0 / M[g]
     val = np.empty(K)
     own = np.empty(K, dtype=np.int64)
     pos = np.empty(P + 2 * R, dtype=np.int64)
+    wk = np.empty(P)
+    mp = np.empty(P)
+    mm = np.empty(P)
+    vp = np.empty(P)
+    vm = np.empty(P)
+    ra = np.empty(R)
+    rb = np.empty(R)
+    rp = np.empty(R)
+    rm = np.empty(R)
+    stri = False
+    for k in range(N):
+        Bk = load[g, k] if merge == 1 else 0.5 * (load[g, 2 * k] + load[g, 2 * k + 1])
+        for i in range(P):
+            wk[i] = _pick(w, g, k, i, merge)
+            mp[i] = _pick(mup, g, k, i, merge)
+            mm[i] = _pick(mum, g, k, i, merge)
+            vp[i] = _pick(cp, g, k, i, merge)
+            vm[i] = _pick(cm, g, k, i, merge)
+            sps[k, i] = _pick(ps, g, k, i, merge) * inv if psn[g, i] > 0 else 0.0
+            stri = stri or sps[k, i] != 0.0
+        for r in range(R):
+            ra[r] = _pick(wa, g, k, r, merge)
+            rb[r] = _pick(wb, g, k, r, merge)
+            rp[r] = _pick(rmp, g, k, r, merge)
+            rm[r] = _pick(rmm, g, k, r, merge)
+        # breakpoints with their owners: contact i, or ramp r's lower (P + 2r) / upper (P + 2r + 1) end
+        nb = 0
+        for i in range(P):
+            if mp[i] + mm[i] > 0.0 or vp[i] != vm[i]:
+                val[nb] = -wk[i]
+                own[nb] = i
+                nb += 1
+        for r in range(R):
+            if rp[r] + rm[r] > 0.0:
+                val[nb] = -(ra[r] if ra[r] > rb[r] else rb[r])
+                own[nb] = P + 2 * r
+                val[nb + 1] = -(ra[r] if ra[r] < rb[r] else rb[r])
+                own[nb + 1] = P + 2 * r + 1
+                nb += 2
+        for j in range(1, nb):  # insertion sort; stable, so a ramp's ends keep their order on ties
+            x = val[j]
+            o = own[j]
+            m = j - 1
+            while m >= 0 and val[m] > x:
+                val[m + 1] = val[m]
+                own[m + 1] = own[m]
+                m -= 1
+            val[m + 1] = x
+            own[m + 1] = o
+        for j in range(P + 2 * R):
+            pos[j] = K
+        for j in range(nb):
+            pos[own[j]] = j
+        for j in range(K):
+            D[k, j] = val[j] if j < nb else _INF
+        # interval j lies right of the breakpoints with sorted index < j: classify by index, not by
+        # value, so that tied breakpoints (empty intervals, never used) cannot confuse a side
+        for j in range(K + 1):
+            a = Bk
+            b = 0.0
+            for i in range(P):
+                if pos[i] == K:
+                    a -= vp[i] * wk[i]
+                    b += vp[i]
+                elif pos[i] < j:
+                    a -= mp[i] + vp[i] * wk[i]
+                    b += vp[i]
+                else:
+                    a += mm[i] - vm[i] * wk[i]
+                    b += vm[i]
+            for r in range(R):
+                pl = pos[P + 2 * r]
+                if pl == K:
+                    continue
+                ph = pos[P + 2 * r + 1]
+                if ph < j:
+                    a -= rp[r]
+                elif pl >= j:
+                    a += rm[r]
+                else:
+                    lo = val[pl]
+                    hi = val[ph]
+                    s = (rm[r] + rp[r]) / (hi - lo) if hi > lo else 0.0
+                    a += rm[r] + s * lo
+                    b += s
+            e, phi1, phi2 = _flow_coefficients(b * inv, h)
+            D[k, K + j] = a * inv
+            D[k, 2 * K + 1 + j] = b * inv
+            D[k, 3 * K + 2 + j] = e
+            D[k, 4 * K + 3 + j] = phi1
+            D[k, 5 * K + 4 + j] = phi2
+        gmax = Bk if Bk > 0.0 else -Bk
+        for i in range(P):
+            gmax += mp[i] + mm[i]
+        for r in range(R):
+            gmax += rp[r] + rm[r]
+        D[k, 6 * K + 5] = gmax * inv
+        for i in range(P):
+            D[k, 6 * K + 6 + i] = wk[i]
+            D[k, 6 * K + 6 + P + i] = (mp[i] + mm[i]) * inv
+    return stri
+
+
+@njit(cache=True, error_model="numpy")
+def build_tables(merge, raw):
+    """Kernel arguments of every gait: (h (G,), tables (G, N, C), Stribeck flag (G,), scales (G, N, P))."""
+    T = raw[0]
+    w = raw[3]
+    G, N, P = w.shape
+    R = raw[12].shape[2]
+    N //= merge
+    D = np.empty((G, N, table_width(P + 2 * R, P)))
+    sps = np.empty((G, N, P))
+    stri = np.empty(G, dtype=np.bool_)
     for g in range(G):
-        inv = 1.0 / M[g]
-        for k in range(N):
-            # breakpoints with their owners: contact i, or ramp r's lower (P + 2r) / upper (P + 2r + 1) end
-            nb = 0
-            for i in range(P):
-                if mup[g, k, i] + mum[g, k, i] > 0.0 or cp[g, k, i] != cm[g, k, i]:
-                    val[nb] = -w[g, k, i]
-                    own[nb] = i
-                    nb += 1
-            for r in range(R):
-                if rmp[g, k, r] + rmm[g, k, r] > 0.0:
-                    lo = -(wa[g, k, r] if wa[g, k, r] > wb[g, k, r] else wb[g, k, r])
-                    hi = -(wa[g, k, r] if wa[g, k, r] < wb[g, k, r] else wb[g, k, r])
-                    val[nb] = lo
-                    own[nb] = P + 2 * r
-                    val[nb + 1] = hi
-                    own[nb + 1] = P + 2 * r + 1
-                    nb += 2
-            for j in range(1, nb):  # insertion sort; stable, so a ramp's ends keep their order on ties
-                x = val[j]
-                o = own[j]
-                m = j - 1
-                while m >= 0 and val[m] > x:
-                    val[m + 1] = val[m]
-                    own[m + 1] = own[m]
-                    m -= 1
-                val[m + 1] = x
-                own[m + 1] = o
-            for j in range(P + 2 * R):
-                pos[j] = K
-            for j in range(nb):
-                pos[own[j]] = j
-            for j in range(K):
-                D[g, k, j] = val[j] if j < nb else _INF
-            # interval j lies right of the breakpoints with sorted index < j: classify by index, not by
-            # value, so that tied breakpoints (empty intervals, never used) cannot confuse a side
-            for j in range(K + 1):
-                a = B[g, k]
-                b = 0.0
-                for i in range(P):
-                    if pos[i] == K:
-                        a -= cp[g, k, i] * w[g, k, i]
-                        b += cp[g, k, i]
-                    elif pos[i] < j:
-                        a -= mup[g, k, i] + cp[g, k, i] * w[g, k, i]
-                        b += cp[g, k, i]
-                    else:
-                        a += mum[g, k, i] - cm[g, k, i] * w[g, k, i]
-                        b += cm[g, k, i]
-                for r in range(R):
-                    pl = pos[P + 2 * r]
-                    if pl == K:
-                        continue
-                    ph = pos[P + 2 * r + 1]
-                    if ph < j:
-                        a -= rmp[g, k, r]
-                    elif pl >= j:
-                        a += rmm[g, k, r]
-                    else:
-                        lo = val[pl]
-                        hi = val[ph]
-                        s = (rmm[g, k, r] + rmp[g, k, r]) / (hi - lo) if hi > lo else 0.0
-                        a += rmm[g, k, r] + s * lo
-                        b += s
-                e, phi1, phi2 = _flow_coefficients(b * inv, h[g])
-                D[g, k, K + j] = a * inv
-                D[g, k, 2 * K + 1 + j] = b * inv
-                D[g, k, 3 * K + 2 + j] = e
-                D[g, k, 4 * K + 3 + j] = phi1
-                D[g, k, 5 * K + 4 + j] = phi2
-            gmax = B[g, k] if B[g, k] > 0.0 else -B[g, k]
-            for i in range(P):
-                gmax += mup[g, k, i] + mum[g, k, i]
-            for r in range(R):
-                gmax += rmp[g, k, r] + rmm[g, k, r]
-            D[g, k, 6 * K + 5] = gmax * inv
-            for i in range(P):
-                D[g, k, 6 * K + 6 + i] = w[g, k, i]
-                D[g, k, 6 * K + 6 + P + i] = (mup[g, k, i] + mum[g, k, i]) * inv
-    return D
+        stri[g] = fill_tables(g, merge, raw, D[g], sps[g])
+    return T / N, D, stri, sps
 
 
 @njit(cache=True, error_model="numpy")
@@ -568,14 +619,30 @@ def monotone_attractor(v_start, v_lo, v_hi, v_tol, g_tol, width_tol, max_periods
 
 
 @njit(cache=True, error_model="numpy")
-def monotone_attractor_batch(v_start, v_lo, v_hi, v_tol, g_tol, width_tol, max_periods, h, D, stri, sps, psu, psv, psn):
-    """``monotone_attractor`` for every gait of a batch; starts and tolerances are per gait, shape (G,)."""
-    G = h.shape[0]
+def _scratch(merge, raw):
+    """Table, Stribeck scales and motion record for one gait at a time (reused across a batch)."""
+    w = raw[3]
+    N = w.shape[1] // merge
+    P = w.shape[2]
+    D = np.empty((N, table_width(P + 2 * raw[12].shape[2], P)))
+    return D, np.empty((N, P)), np.empty((4, N))
+
+
+@njit(cache=True, error_model="numpy")
+def monotone_attractor_batch(v_start, v_lo, v_hi, v_tol, g_tol, width_tol, max_periods, raw):
+    """``monotone_attractor`` for every gait of ``raw`` (``SampledCrawler.raw()``).
+
+    Starts and tolerances are per gait, shape (G,). Each gait's table is built into one
+    scratch buffer just before it is solved, so the batch needs no memory per gait.
+    """
+    T, psu, psv, psn = raw[0], raw[9], raw[10], raw[11]
+    G = T.shape[0]
     out = np.empty((G, 6))
     used = np.empty(G, dtype=np.int64)
     st = np.empty(G, dtype=np.int64)
-    rec = np.empty((4, D.shape[1]))
+    D, sps, rec = _scratch(1, raw)
     for g in range(G):
+        stri = fill_tables(g, 1, raw, D, sps)
         a, b, dxa, dxb, da, res, u, s = monotone_attractor(
             v_start[g],
             v_lo[g],
@@ -584,10 +651,10 @@ def monotone_attractor_batch(v_start, v_lo, v_hi, v_tol, g_tol, width_tol, max_p
             g_tol[g],
             width_tol[g],
             max_periods,
-            h[g],
-            D[g],
-            stri[g],
-            sps[g],
+            T[g] / D.shape[0],
+            D,
+            stri,
+            sps,
             psu[g],
             psv[g],
             psn[g],
@@ -605,24 +672,31 @@ def monotone_attractor_batch(v_start, v_lo, v_hi, v_tol, g_tol, width_tol, max_p
 
 
 @njit(cache=True, error_model="numpy")
-def cycle_displacement_batch(v_start, step_tol, max_periods, h, D, stri, sps, psu, psv, psn):
-    """Displacement over the (unique) cycle of each gait by Newton from ``v_start`` (G,).
+def cycle_displacement_batch(v_start, step_tol, max_periods, merge, raw):
+    """Displacement over the (unique) cycle of each gait of ``raw`` by Newton from ``v_start`` (G,).
 
-    Stops once the Newton step is below ``step_tol`` (G,) and corrects the displacement to
-    first order with the propagated d displacement / dv (error O(step^2); 0 when the cycle
-    is reached exactly). Used for the coarse pass of the Richardson extrapolation, started
-    from the fine cycle. Returns displacement (NaN where it failed), periods used, status.
+    ``merge = 2``: on the half-resolution gaits (for the Richardson extrapolation, started
+    from the fine cycle). Stops once the Newton step is below ``step_tol`` (G,) and corrects
+    the displacement to first order with the propagated d displacement / dv (error
+    O(step^2); 0 when the cycle is reached exactly). Returns displacement (NaN where it
+    failed), periods used, status.
     """
-    G = h.shape[0]
+    T, psu, psv, psn = raw[0], raw[9], raw[10], raw[11]
+    G = T.shape[0]
     x_out = np.full(G, np.nan)
     used = np.zeros(G, dtype=np.int64)
     st = np.zeros(G, dtype=np.int64)
-    rec = np.empty((4, D.shape[1]))
+    D, sps, rec = _scratch(merge, raw)
+    h = 0.0
     for g in range(G):
         v = v_start[g]
         st[g] = STATUS_PERIODS
-        while np.isfinite(v) and used[g] < max_periods:
-            vT, x, d, xd, s = _phi(v, h[g], D[g], stri[g], sps[g], psu[g], psv[g], psn[g], rec, used[g] > 0)
+        if not np.isfinite(v):
+            continue
+        stri = fill_tables(g, merge, raw, D, sps)
+        h = T[g] / D.shape[0]
+        while used[g] < max_periods:
+            vT, x, d, xd, s = _phi(v, h, D, stri, sps, psu[g], psv[g], psn[g], rec, used[g] > 0)
             used[g] += 1
             if s != STATUS_OK:
                 st[g] = s
@@ -633,4 +707,115 @@ def cycle_displacement_batch(v_start, step_tol, max_periods, h, D, stri, sps, ps
                 st[g] = STATUS_OK
                 break
             v += step
+            if not np.isfinite(v):
+                break
     return x_out, used, st
+
+
+@njit(cache=True, error_model="numpy")
+def _psi_sup(sign, far, uu, vv, n):
+    """Sup of sign*psi over sign*u >= 0 (far=False) or its value at sign*infinity, of one table."""
+    end = sign * (vv[n - 1] if sign > 0 else vv[0])
+    if far:
+        return end
+    best = sign * np.interp(0.0, uu[:n], vv[:n])
+    if end > best:
+        best = end
+    for j in range(n):
+        if sign * uu[j] >= 0.0 and sign * vv[j] > best:
+            best = sign * vv[j]
+    return best
+
+
+@njit(cache=True, error_model="numpy")
+def _bound(sign, h, M, W, B, mu, c, rmu, ps, psu, psv, psn):
+    """Bound v_+ (sign=+1) or -v_- (sign=-1) of one gait from cond:Dcoer; and the far mean force (N).
+
+    For v >= R every contact slides forward and the friction beats the load over a period:
+    ``v_+ = R + ||l_d^+||_1``. Returns (bound, mean force at far velocities / M over a period
+    times T, i.e. ``A_far``); bound is NaN when ``C <= 0`` and ``A_far >= 0`` (no attractor).
+    """
+    N, P = mu.shape
+    far = np.zeros(P)
+    near = np.zeros(P)
+    reach = 0.0
+    for i in range(P):
+        n = psn[i]
+        if n > 0:
+            far[i] = _psi_sup(sign, True, psu[i], psv[i], n)
+            near[i] = _psi_sup(sign, False, psu[i], psv[i], n)
+            reach = max(reach, abs(psu[i, 0]), abs(psu[i, n - 1]))
+    C = 0.0
+    A_far = 0.0
+    A_near = 0.0
+    for k in range(N):
+        base = sign * B[k]
+        for i in range(P):
+            base -= mu[k, i]
+            C += h * c[k, i] / M
+        for r in range(rmu.shape[1]):
+            base -= rmu[k, r]
+        sf = 0.0
+        sn = 0.0
+        for i in range(P):
+            sf += ps[k, i] * far[i]
+            sn += ps[k, i] * near[i]
+        A_far += h * (base + sf) / M
+        A_near += h * (base + sn) / M
+    if C <= 0.0 and A_far >= 0.0:
+        return np.nan, A_far
+    use_near = A_near < 0.0
+    A = A_near if use_near else A_far
+    r = 0.0 if use_near else reach
+    if A - C * r >= 0.0:
+        r = r + (A - C * r) / (C if C > 0.0 else 1.0) + 0.5 * W
+    ell = 0.0
+    for k in range(N):
+        e = sign * B[k]
+        for i in range(P):
+            e += -mu[k, i] + ps[k, i] * (near[i] if use_near else far[i]) - c[k, i] * r
+        for q in range(rmu.shape[1]):
+            e -= rmu[k, q]
+        ell += h * abs(e / M)
+    return W + r + ell, A_far
+
+
+@njit(cache=True, error_model="numpy")
+def summarize(T, M, B, w, mup, mum, cp, cm, ps, psu, psv, psn, wa, wb, rmp, rmm):
+    """Per gait: dissipation bounds (v_-, v_+; NaN where that side has none), the far mean forces (N, forward
+    and backward) behind them, the velocity scale
+    ``max |w|`` (floored at 1e-3 m/s), whether the friction is monotone and whether it has a dry part."""
+    G, N, P = w.shape
+    R = wa.shape[2]
+    lo = np.empty(G)
+    hi = np.empty(G)
+    force = np.empty((G, 2))
+    scale = np.empty(G)
+    mono = np.empty(G, dtype=np.bool_)
+    dry = np.empty(G, dtype=np.bool_)
+    for g in range(G):
+        peak = 1e-3
+        has_dry = False
+        for k in range(N):
+            for i in range(P):
+                peak = max(peak, abs(w[g, k, i]))
+                has_dry = has_dry or mup[g, k, i] + mum[g, k, i] > 0.0
+            for r in range(R):
+                peak = max(peak, abs(wa[g, k, r]), abs(wb[g, k, r]))
+                has_dry = has_dry or rmp[g, k, r] + rmm[g, k, r] > 0.0
+        stribeck = False
+        for i in range(P):
+            if psn[g, i] > 0:
+                for k in range(N):
+                    stribeck = stribeck or ps[g, k, i] != 0.0
+        h = T[g] / N
+        up, fp = _bound(1, h, M[g], peak, B[g], mup[g], cp[g], rmp[g], ps[g], psu[g], psv[g], psn[g])
+        down, fm = _bound(-1, h, M[g], peak, B[g], mum[g], cm[g], rmm[g], ps[g], psu[g], psv[g], psn[g])
+        hi[g] = up
+        lo[g] = -down
+        force[g, 0] = fp * M[g] / T[g]
+        force[g, 1] = fm * M[g] / T[g]
+        scale[g] = peak
+        mono[g] = not stribeck
+        dry[g] = has_dry
+    return lo, hi, force, scale, mono, dry

@@ -26,6 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .friction import _Scaled, anisotropic_dry
+from .limit_cycle import CHUNK, LimitCycleBatch, Tolerances, limit_cycles
 from .models import DEFAULT_STEPS, GRAVITY, DiscreteCrawler
 from .sampled import SampledCrawler, build_sampled
 from .schedules import PiecewiseLinear
@@ -164,17 +165,18 @@ class DiscreteGaitSpace:
             frac = (tt - tk[j]) / (tk[1] - tk[0])
             return np.moveaxis(vals[..., j] * (1 - frac) + vals[..., j + 1] * frac, -1, 1)
 
-        def series(tt):
-            H = (coeffs.shape[-1] - (1 if with_mean else 0)) // 2
-            k = np.arange(1, H + 1)
-            ph = 2 * np.pi * np.outer(tt, k) / self.period
-            basis = np.concatenate([np.cos(ph), np.sin(ph)], axis=1)
-            if with_mean:
-                basis = np.concatenate([np.ones((tt.size, 1)), basis], axis=1)
-            return np.einsum("bcd,td->btc", coeffs, basis)
+        B, C, D = coeffs.shape
+        H = (D - (1 if with_mean else 0)) // 2
+        flat = coeffs.reshape(B * C, D)
 
-        peak = np.abs(series(np.linspace(0.0, self.period, _PEAK_POINTS, endpoint=False))).max(axis=1)
-        return series(t) / np.maximum(peak, 1.0)[:, None, :]
+        def series(tt):  # (len(tt), B * C): one matrix product for the whole batch
+            ph = 2 * np.pi * np.outer(tt, np.arange(1, H + 1)) / self.period
+            basis = np.concatenate([np.ones((tt.size, 1))] * with_mean + [np.cos(ph), np.sin(ph)], axis=1)
+            return basis @ flat.T
+
+        peak = np.abs(series(np.linspace(0.0, self.period, _PEAK_POINTS, endpoint=False))).max(axis=0)
+        vals = series(t) / np.maximum(peak, 1.0)
+        return np.ascontiguousarray(vals.reshape(t.size, B, C).transpose(1, 0, 2))
 
     def _split(self, a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         n_l = self.n_links * self.link_dim
@@ -219,10 +221,40 @@ class DiscreteGaitSpace:
         weight = (m * GRAVITY * fscale)[:, None, None]
         mu_p = self.mu_forward * weight * gait.grips
         mu_m = self.mu_backward * weight * gait.grips
-        zero = np.zeros_like(mu_p)
+        zero = np.zeros(mu_p.shape)
         M = m * self.n_masses
         load = np.repeat((-M * GRAVITY * np.sin(slope))[:, None], n_steps, axis=1)
         return build_sampled(np.full(B, self.period), M, load, z, mu_p, mu_m, zero, zero)
+
+    def limit_cycles(
+        self,
+        actions: np.ndarray,
+        context: np.ndarray | None = None,
+        n_steps: int = DEFAULT_STEPS,
+        tol: Tolerances | None = None,
+        from_rest: bool = True,
+        strict: bool = True,
+    ) -> LimitCycleBatch:
+        """Limit cycles and verdicts of these gaits: ``crawler_env.limit_cycles`` of ``sample``.
+
+        Decoded, sampled and solved ``CHUNK`` gaits at a time, so that memory stays bounded
+        and the arrays stay in cache for any batch size; borderline verdicts are re-checked
+        on finer samplings of the same gait.
+
+        Args:
+            actions: shape (B, d) or (d,).
+            context: per gait ``[slope, friction_scale, mass_scale]``, shape (B, 3) or (3,).
+            n_steps, tol, from_rest, strict: as for ``crawler_env.limit_cycles``.
+        """
+        a = self.check_actions(actions)
+        B = a.shape[0]
+        ctx = np.broadcast_to(np.asarray(Context().as_array() if context is None else context, float), (B, 3))
+        parts = []
+        for i in range(0, B, CHUNK):
+            acts, ctxs = a[i : i + CHUNK], ctx[i : i + CHUNK]
+            resample = lambda g, n, acts=acts, ctxs=ctxs: self.sample(acts[g], ctxs[g], n)  # noqa: E731
+            parts.append(limit_cycles(self.sample(acts, ctxs, n_steps), n_steps, tol, False, from_rest, resample, strict))
+        return LimitCycleBatch.concatenate(parts)
 
     def actuation_cost(self, actions: np.ndarray, n_steps: int = DEFAULT_STEPS) -> np.ndarray:
         """Mean over the period of ``sum_j (l_j' / (stroke / T))^2`` (dimensionless), shape (B,)."""

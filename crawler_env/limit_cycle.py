@@ -15,8 +15,8 @@ inside by iterating from probes spread over ``[alpha, beta]``.
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from dataclasses import dataclass
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 
@@ -41,6 +41,9 @@ Resampler = Callable[[int, int], SampledCrawler]
 
 BORDERLINE = 1e-2
 """Non-unique verdicts narrower than this (relative to the velocity scale) are re-checked finer."""
+
+CHUNK = 128
+"""Gaits solved per kernel call: their tables stay in cache and temporary memory stays bounded."""
 
 
 @dataclass(frozen=True)
@@ -143,13 +146,30 @@ class LimitCycle:
         return self.beta - self.alpha
 
 
+_MESSAGES = (
+    "certified by probes at +-width/2",
+    "edges searched",
+    "search did not finish within max_periods",
+    "no attractor: the friction cannot hold the load (cond:Dcoer fails)",
+)
+_CERTIFIED, _EDGES, _UNFINISHED, _NO_ATTRACTOR = range(4)
+_RICHARDSON = "; Richardson-extrapolated"
+
+
 @dataclass(frozen=True)
 class LimitCycleBatch:
-    """Limit cycles of G gaits as arrays (shape (G,)); index it for ``LimitCycle`` objects."""
+    """Limit cycles of G gaits as arrays (shape (G,)); index it for ``LimitCycle`` objects.
+
+    The arrays are the fields of ``LimitCycle`` (``velocity_low``/``velocity_high`` are
+    ``velocity_range``, ``v_minus``/``v_plus`` are ``bounds``); ``special`` holds the gaits
+    whose result needs more than these arrays (several cycles of a non-monotone law, a
+    re-checked verdict, a cycle profile). Other items are built when indexed.
+    """
 
     alpha: np.ndarray
     beta: np.ndarray
     unique: np.ndarray
+    average_velocity: np.ndarray
     velocity_low: np.ndarray
     velocity_high: np.ndarray
     derivative: np.ndarray
@@ -159,13 +179,65 @@ class LimitCycleBatch:
     v_minus: np.ndarray
     v_plus: np.ndarray
     n_steps: np.ndarray
-    items: tuple[LimitCycle, ...]
+    monotone: np.ndarray
+    message: np.ndarray
+    special: dict[int, LimitCycle] = field(default_factory=dict)
 
     def __len__(self) -> int:
-        return len(self.items)
+        return int(self.alpha.shape[0])
 
     def __getitem__(self, g: int) -> LimitCycle:
-        return self.items[g]
+        g = int(g)
+        if not -len(self) <= g < len(self):
+            raise IndexError(f"gait {g} out of range for a batch of {len(self)}")
+        g %= len(self)
+        if g in self.special:
+            return self.special[g]
+        a, b, lo, hi = (float(x[g]) for x in (self.alpha, self.beta, self.velocity_low, self.velocity_high))
+        unique, ok = bool(self.unique[g]), bool(self.converged[g])
+        cycles = ((Cycle(a, lo, "stable"),) if unique else (Cycle(a, lo, "edge"), Cycle(b, hi, "edge"))) if ok else ()
+        return LimitCycle(
+            alpha=a,
+            beta=b,
+            unique=unique,
+            average_velocity=float(self.average_velocity[g]),
+            velocity_range=(lo, hi),
+            cycles=cycles,
+            derivative=float(self.derivative[g]),
+            bounds=(float(self.v_minus[g]), float(self.v_plus[g])),
+            periods=int(self.periods[g]),
+            residual=float(self.residual[g]),
+            n_steps=int(self.n_steps[g]),
+            monotone=bool(self.monotone[g]),
+            converged=ok,
+            message=str(self.message[g]),
+        )
+
+    @property
+    def items(self) -> tuple[LimitCycle, ...]:
+        return tuple(self[g] for g in range(len(self)))
+
+    @staticmethod
+    def concatenate(parts: Sequence[LimitCycleBatch]) -> LimitCycleBatch:
+        """One batch from several, in order."""
+        if not parts:
+            raise ValueError("nothing to concatenate")
+        offsets = np.cumsum([0] + [len(p) for p in parts])
+        special = {int(o) + g: item for o, p in zip(offsets, parts) for g, item in p.special.items()}
+        arrays = {f.name: np.concatenate([getattr(p, f.name) for p in parts]) for f in fields(LimitCycleBatch) if f.name != "special"}
+        return LimitCycleBatch(**arrays, special=special)
+
+
+def _store(r: dict, g: int, item: LimitCycle) -> None:
+    """Write one LimitCycle into the working arrays of a batch (and keep it whole)."""
+    r["alpha"][g], r["beta"][g], r["unique"][g] = item.alpha, item.beta, item.unique
+    r["average_velocity"][g] = item.average_velocity
+    r["velocity_low"][g], r["velocity_high"][g] = item.velocity_range
+    r["derivative"][g], r["residual"][g], r["periods"][g] = item.derivative, item.residual, item.periods
+    r["converged"][g], r["n_steps"][g], r["monotone"][g] = item.converged, item.n_steps, item.monotone
+    r["v_minus"][g], r["v_plus"][g] = item.bounds
+    r["message"][g] = item.message
+    r["special"][g] = item
 
 
 def limit_cycles(
@@ -202,52 +274,100 @@ def limit_cycles(
     sampled = as_sampled(crawler, n_steps)
     lo, hi = sampled.dissipation_bounds(strict)
     scale = sampled.velocity_scale
-    mono = sampled.monotone
+    G = sampled.n_gaits
+    nan = np.full(G, np.nan)
+    r: dict = {name: nan.copy() for name in ("alpha", "beta", "average_velocity", "velocity_low", "velocity_high", "derivative")}
+    r.update(
+        unique=np.zeros(G, dtype=bool),
+        residual=np.full(G, np.inf),
+        periods=np.zeros(G, dtype=np.int64),
+        converged=np.zeros(G, dtype=bool),
+        v_minus=lo,
+        v_plus=hi,
+        n_steps=np.full(G, sampled.n_steps, dtype=np.int64),
+        monotone=sampled.monotone.copy(),
+        message=np.full(G, _MESSAGES[_NO_ATTRACTOR], dtype=object),
+        special={},
+    )
     valid = np.isfinite(lo) & np.isfinite(hi)
-    items: list[LimitCycle | None] = [None] * sampled.n_gaits
-    for g in np.flatnonzero(~valid):
-        items[g] = _no_attractor(float(lo[g]), float(hi[g]), sampled.n_steps, bool(mono[g]))
-    mono = mono & valid
-    idx = np.flatnonzero(mono)
+    idx = np.flatnonzero(r["monotone"] & valid)
     if resample is None and not isinstance(crawler, SampledCrawler):
         sources = [crawler] if isinstance(crawler, (DiscreteCrawler, ContinuousCrawler)) else list(crawler)
         resample = lambda g, n: sources[g].sample(n)  # noqa: E731
     if idx.size:
-        sub = None if resample is None else (lambda j, n: resample(int(idx[j]), n))
-        for g, item in zip(idx, _monotone(sampled.select(idx), lo[idx], hi[idx], scale[idx], tol, from_rest, sub)):
-            items[g] = item
-    for g in np.flatnonzero(~mono & valid):
-        items[g] = _non_monotone(sampled.select([g]), float(lo[g]), float(hi[g]), float(scale[g]), tol)
+        _monotone(r, idx, _subset(sampled, idx), tol, from_rest, resample)
+    for g in np.flatnonzero(~r["monotone"] & valid):
+        _store(r, int(g), _non_monotone(sampled.select([g]), float(lo[g]), float(hi[g]), float(scale[g]), tol))
     # only stick-slip (dry friction) makes the scheme first order; viscous gaits are second order already
-    dry = np.any(sampled.mu_plus + sampled.mu_minus > 0, axis=(1, 2)) | np.any(
-        sampled.ramp_mu_plus + sampled.ramp_mu_minus > 0, axis=(1, 2)
-    )
-    if extrapolate and sampled.n_steps % 2 == 0 and dry.any():
-        coarse = limit_cycles(sampled.coarsened(), sampled.n_steps // 2, tol, False, False, None, False, False)
-        items = [_extrapolated(f, c) if d else f for f, c, d in zip(items, coarse.items, dry)]
+    if extrapolate and sampled.n_steps % 2 == 0:
+        _richardson(r, sampled, sampled.dry & r["converged"], tol)
+    batch = LimitCycleBatch(**r)
     if profile:
-        items = [_with_profile(it, sampled.select([g])) for g, it in enumerate(items)]
-    return _batch(items)
+        special = {g: _with_profile(batch[g], sampled.select([g])) for g in range(G)}
+        batch = LimitCycleBatch(**{**r, "special": special})
+    return batch
+
+
+def _subset(sampled: SampledCrawler, idx: np.ndarray) -> SampledCrawler:
+    return sampled if idx.size == sampled.n_gaits else sampled.select(idx)
+
+
+def _pieces(sampled: SampledCrawler, idx: np.ndarray):
+    """(positions in idx, the gaits idx[positions]) in chunks of ``CHUNK``; views when idx is a range."""
+    if idx.size <= CHUNK and idx.size == sampled.n_gaits:
+        yield slice(0, idx.size), sampled
+        return
+    contiguous = idx.size > 0 and idx[-1] - idx[0] == idx.size - 1
+    for a in range(0, idx.size, CHUNK):
+        b = min(a + CHUNK, idx.size)
+        yield slice(a, b), sampled.select(slice(int(idx[a]), int(idx[b - 1]) + 1) if contiguous else idx[a:b])
+
+
+def _richardson(r: dict, sampled: SampledCrawler, todo: np.ndarray, tol: Tolerances) -> None:
+    """Richardson step ``2 v(N) - v(N / 2)`` on the average velocities of a first-order scheme.
+
+    Unique monotone gaits (nearly all) get their coarse cycle by Newton from the fine one,
+    joining motions, in about one coarse period; the others are solved again at N / 2.
+    Verdicts re-checked at finer steps are left as they are.
+    """
+    todo = todo & (r["n_steps"] == sampled.n_steps)
+    easy = r["unique"] & r["monotone"]
+    fast = np.flatnonzero(todo & easy)
+    if fast.size:
+        step_tol = tol.width * sampled.velocity_scale[fast]
+        x = np.empty(fast.size)
+        used = np.empty(fast.size, dtype=np.int64)
+        st = np.empty(fast.size, dtype=np.int64)
+        for j, part in _pieces(sampled, fast):
+            x[j], used[j], st[j] = K.cycle_displacement_batch(r["alpha"][fast[j]], step_tol[j], int(tol.max_periods), 2, part.raw())
+        ok = st == K.STATUS_OK
+        g, vc = fast[ok], x[ok] / sampled.period[fast[ok]]
+        for name in ("average_velocity", "velocity_low", "velocity_high"):
+            r[name][g] = 2 * r[name][g] - vc
+        r["periods"][fast] += used
+        r["message"][g] = r["message"][g] + _RICHARDSON
+    slow = np.flatnonzero(todo & ~easy)
+    if slow.size:
+        coarse = limit_cycles(_subset(sampled, slow).coarsened(), sampled.n_steps // 2, tol, False, True, None, False, False)
+        current = LimitCycleBatch(**r)
+        for j, g in enumerate(slow):
+            fine, c = current[int(g)], coarse[j]
+            if c.converged and len(fine.cycles) == len(c.cycles):
+                _store(r, int(g), _extrapolated(fine, c))
 
 
 def _extrapolated(fine: LimitCycle, coarse: LimitCycle) -> LimitCycle:
-    """Richardson step ``2 v(N) - v(N / 2)`` on the average velocities of a first-order scheme."""
-    if not (fine.converged and coarse.converged) or len(fine.cycles) != len(coarse.cycles):
-        return fine
-    lo = 2 * fine.velocity_range[0] - coarse.velocity_range[0]
-    hi = 2 * fine.velocity_range[1] - coarse.velocity_range[1]
     cycles = tuple(
         Cycle(f.v0, 2 * f.average_velocity - c.average_velocity, f.stability) for f, c in zip(fine.cycles, coarse.cycles)
     )
-    avg = 2 * fine.average_velocity - coarse.average_velocity
     return LimitCycle(
         **{
             **fine.__dict__,
-            "velocity_range": (lo, hi),
+            "velocity_range": tuple(2 * f - c for f, c in zip(fine.velocity_range, coarse.velocity_range)),
             "cycles": cycles,
-            "average_velocity": avg,
+            "average_velocity": 2 * fine.average_velocity - coarse.average_velocity,
             "periods": fine.periods + coarse.periods,
-            "message": fine.message + "; Richardson-extrapolated",
+            "message": fine.message + _RICHARDSON,
         }
     )
 
@@ -265,109 +385,56 @@ def limit_cycle(
     return result[0]
 
 
-def _no_attractor(lo: float, hi: float, n_steps: int, monotone: bool) -> LimitCycle:
-    nan = float("nan")
-    return LimitCycle(
-        alpha=nan,
-        beta=nan,
-        unique=False,
-        average_velocity=nan,
-        velocity_range=(nan, nan),
-        cycles=(),
-        derivative=nan,
-        bounds=(lo, hi),
-        periods=0,
-        residual=float("inf"),
-        n_steps=n_steps,
-        monotone=monotone,
-        converged=False,
-        message="no attractor: the friction cannot hold the load (cond:Dcoer fails)",
-    )
-
-
-def _batch(items: list[LimitCycle]) -> LimitCycleBatch:
-    def arr(f):
-        return np.array([f(it) for it in items])
-
-    return LimitCycleBatch(
-        alpha=arr(lambda i: i.alpha),
-        beta=arr(lambda i: i.beta),
-        unique=arr(lambda i: i.unique),
-        velocity_low=arr(lambda i: i.velocity_range[0]),
-        velocity_high=arr(lambda i: i.velocity_range[1]),
-        derivative=arr(lambda i: i.derivative),
-        residual=arr(lambda i: i.residual),
-        periods=arr(lambda i: i.periods),
-        converged=arr(lambda i: i.converged),
-        v_minus=arr(lambda i: i.bounds[0]),
-        v_plus=arr(lambda i: i.bounds[1]),
-        n_steps=arr(lambda i: i.n_steps),
-        items=tuple(items),
-    )
-
-
 def _run_monotone(sampled: SampledCrawler, lo, hi, scale, tol: Tolerances):
-    start = np.zeros(sampled.n_gaits)  # from rest: one period usually lands on the cycle
-    out, used, st = K.monotone_attractor_batch(
-        start,
-        np.ascontiguousarray(lo),
-        np.ascontiguousarray(hi),
-        tol.residual * scale,
-        tol.noise * scale,
-        tol.width * scale,
-        int(tol.max_periods),
-        *sampled.kernel_args(),
-    )
+    G = sampled.n_gaits
+    out = np.empty((G, 6))
+    used = np.empty(G, dtype=np.int64)
+    st = np.empty(G, dtype=np.int64)
+    for j, part in _pieces(sampled, np.arange(G)):
+        out[j], used[j], st[j] = K.monotone_attractor_batch(
+            np.zeros(part.n_gaits),  # from rest: one period usually lands on the cycle
+            np.ascontiguousarray(lo[j]),
+            np.ascontiguousarray(hi[j]),
+            tol.residual * scale[j],
+            tol.noise * scale[j],
+            tol.width * scale[j],
+            int(tol.max_periods),
+            part.raw(),
+        )
     return out, used, st
 
 
-def _monotone(
-    sampled: SampledCrawler, lo, hi, scale, tol: Tolerances, from_rest: bool, resample: Resampler | None
-) -> list[LimitCycle]:
+def _monotone(r: dict, idx: np.ndarray, sampled: SampledCrawler, tol: Tolerances, from_rest: bool, resample: Resampler | None) -> None:
+    """Attractors of the monotone gaits ``idx`` (``sampled`` holds exactly those), into the arrays r."""
+    lo, hi = r["v_minus"][idx], r["v_plus"][idx]
+    scale = sampled.velocity_scale
     out, used, st = _run_monotone(sampled, lo, hi, scale, tol)
-    n_steps = np.full(sampled.n_gaits, sampled.n_steps)
-    messages = ["certified by probes at +-width/2" if a == b else "edges searched" for a, b in out[:, :2]]
+    n_steps = np.full(idx.size, sampled.n_steps)
+    messages = np.where(out[:, 0] == out[:, 1], _MESSAGES[_CERTIFIED], _MESSAGES[_EDGES]).astype(object)
     width = out[:, 1] - out[:, 0]
     borderline = np.flatnonzero((st == K.STATUS_OK) & (width > tol.width * scale) & (width < BORDERLINE * scale))
-    for g in borderline if resample is not None else ():
-        verdict = _refine(int(g), sampled.n_steps, resample, lo[g : g + 1], hi[g : g + 1], scale[g : g + 1], tol, width[g])
+    for j in borderline if resample is not None else ():
+        g = int(idx[j])
+        verdict = _refine(g, sampled.n_steps, resample, lo[j : j + 1], hi[j : j + 1], scale[j : j + 1], tol, width[j])
         if verdict is not None:
-            out[g], used[g], n_steps[g], messages[g] = verdict
-    items = []
+            out[j], used[j], n_steps[j], messages[j] = verdict
+    a, b, dxa, dxb, da, res = out.T
+    ok = (st == K.STATUS_OK) & np.isfinite(a)
     T = sampled.period
-    for g in range(sampled.n_gaits):
-        a, b, dxa, dxb, da, res = out[g]
-        ok = st[g] == K.STATUS_OK and np.isfinite(a)
-        unique = bool(ok and b - a <= tol.width * scale[g])
-        vlo, vhi = dxa / T[g], dxb / T[g]
-        if not ok:
-            messages[g] = "search did not finish within max_periods"
-            vlo = vhi = np.nan
-        cycles = (Cycle(a, vlo, "stable"),) if unique else (Cycle(a, vlo, "edge"), Cycle(b, vhi, "edge"))
-        items.append(
-            LimitCycle(
-                alpha=float(a),
-                beta=float(b),
-                unique=unique,
-                average_velocity=float(vlo),
-                velocity_range=(float(vlo), float(vhi)),
-                cycles=cycles if ok else (),
-                derivative=float(da),
-                bounds=(float(lo[g]), float(hi[g])),
-                periods=int(used[g]),
-                residual=float(res),
-                n_steps=int(n_steps[g]),
-                monotone=True,
-                converged=bool(ok),
-                message=messages[g],
-            )
-        )
+    r["alpha"][idx], r["beta"][idx] = a, b
+    r["unique"][idx] = ok & (b - a <= tol.width * scale)
+    r["velocity_low"][idx] = np.where(ok, dxa / T, np.nan)
+    r["velocity_high"][idx] = np.where(ok, dxb / T, np.nan)
+    r["average_velocity"][idx] = r["velocity_low"][idx]
+    r["derivative"][idx], r["residual"][idx], r["periods"][idx] = da, res, used
+    r["converged"][idx], r["n_steps"][idx] = ok, n_steps
+    r["message"][idx] = np.where(ok, messages, _MESSAGES[_UNFINISHED])
     if from_rest:
-        items = [
-            _rest_velocity(it, sampled.select([g]), scale[g], tol) if it.converged and not it.unique else it
-            for g, it in enumerate(items)
-        ]
-    return items
+        for j in np.flatnonzero(ok & ~r["unique"][idx]):
+            g = int(idx[j])
+            rep = _iterate(sampled.select([j]), np.array([0.0]), tol.residual * scale[j], tol.max_periods)
+            if rep.converged[0]:
+                r["average_velocity"][g] = rep.average_velocity[0]
 
 
 def _refine(g: int, n_steps: int, resample: Resampler, lo, hi, scale, tol: Tolerances, width: float):
@@ -391,12 +458,6 @@ def _refine(g: int, n_steps: int, resample: Resampler, lo, hi, scale, tol: Toler
         out[0, 1] = out[0, 0]
         return out[0], used[0], n_steps * 16, f"window shrinks with the step ({widths[0]:.3g} -> {widths[2]:.3g}): step artefact"
     return None
-
-
-def _rest_velocity(item: LimitCycle, one: SampledCrawler, scale: float, tol: Tolerances) -> LimitCycle:
-    rep = _iterate(one, np.array([0.0]), tol.residual * scale, tol.max_periods)
-    vbar = float(rep.average_velocity[0]) if rep.converged[0] else item.velocity_range[0]
-    return LimitCycle(**{**item.__dict__, "average_velocity": vbar})
 
 
 def _with_profile(item: LimitCycle, one: SampledCrawler) -> LimitCycle:

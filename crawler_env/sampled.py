@@ -76,21 +76,22 @@ class SampledCrawler:
     @property
     def monotone(self) -> np.ndarray:
         """Per gait: no Stribeck part anywhere, so ``g = Phi - id`` is non-increasing."""
-        return ~np.any((self.psi_n > 0) & np.any(self.psi_scale != 0, axis=1), axis=1)
+        return self._summary[4]
+
+    @property
+    def dry(self) -> np.ndarray:
+        """Per gait: some dry friction (point contacts or ramp cells), so contacts can stick."""
+        return self._summary[5]
 
     @property
     def velocity_scale(self) -> np.ndarray:
         """max |w| over contacts, ramps and steps (m/s), floored at 1e-3 m/s: the scale of tolerances."""
-        parts = [np.abs(a).reshape(a.shape[0], -1) for a in (self.w, self.ramp_wa, self.ramp_wb)]
-        peak = np.max(np.concatenate(parts + [np.zeros((self.n_gaits, 1))], axis=1), axis=1)
-        return np.maximum(peak, 1e-3)
+        return self._summary[3]
 
-    @cached_property
-    def _tables(self) -> tuple:
-        # built once per batch: the packed per-step tables of G (see ``_kernels.TABLE``)
-        h = np.ascontiguousarray(self.period / self.n_steps)
-        D = K.build_tables(
-            h,
+    def raw(self) -> tuple:
+        """The arrays the compiled kernels read, in their order (``_kernels.fill_tables``)."""
+        return (
+            self.period,
             self.mass,
             self.load,
             self.w,
@@ -98,15 +99,25 @@ class SampledCrawler:
             self.mu_minus,
             self.c_plus,
             self.c_minus,
+            self.psi_scale,
+            self.psi_u,
+            self.psi_v,
+            self.psi_n,
             self.ramp_wa,
             self.ramp_wb,
             self.ramp_mu_plus,
             self.ramp_mu_minus,
         )
-        has_psi = (self.psi_n > 0)[:, None, :] & (self.psi_scale != 0)
-        sps = np.ascontiguousarray(np.where(has_psi, self.psi_scale, 0.0) / self.mass[:, None, None])
-        stri = np.ascontiguousarray(np.any(has_psi, axis=(1, 2)))
-        return (h, D, stri, sps, self.psi_u, self.psi_v, self.psi_n)
+
+    @cached_property
+    def _summary(self) -> tuple:
+        return K.summarize(*self.raw())
+
+    @cached_property
+    def _tables(self) -> tuple:
+        # built once per batch: the packed per-step tables of G (see ``_kernels.TABLE``)
+        h, D, stri, sps = K.build_tables(1, self.raw())
+        return h, D, stri, sps, self.psi_u, self.psi_v, self.psi_n
 
     def kernel_args(self) -> tuple:
         """Arrays in the order the kernels take them: step h (G,), tables, Stribeck data."""
@@ -142,15 +153,16 @@ class SampledCrawler:
         merged["z"] = np.ascontiguousarray(self.z[:, ::2])
         return SampledCrawler(**merged)
 
-    def select(self, index: np.ndarray | Sequence[int]) -> SampledCrawler:
-        idx = np.asarray(index)
+    def select(self, index: np.ndarray | Sequence[int] | slice) -> SampledCrawler:
+        """The gaits ``index`` (a slice gives views, no copy)."""
+        idx = index if isinstance(index, slice) else np.asarray(index)
         return SampledCrawler(**{f.name: getattr(self, f.name)[idx] for f in fields(self)})
 
     def dissipation_bounds(self, strict: bool = True) -> tuple[np.ndarray, np.ndarray]:
         """Velocities ``v_- < v_+`` with ``Phi(v_-) > v_-`` and ``Phi(v_+) < v_+`` (section 2).
 
         Built from ``cond:Dcoer``: above ``R`` every contact slides forward and the
-        friction beats the load over a period; ``v_+ = R + ||l_d^+||_1``.
+        friction beats the load over a period; ``v_+ = R + ||l_d^+||_1`` (mirrored for ``v_-``).
 
         Args:
             strict: raise for a gait without attractor; else its bounds are NaN.
@@ -158,72 +170,19 @@ class SampledCrawler:
         Raises:
             ValueError: if the friction can never hold the load (no attractor).
         """
-        hi = self._bound(+1, strict)
-        lo = -self._bound(-1, strict)
-        return lo, hi
-
-    def _bound(self, sign: int, strict: bool = True) -> np.ndarray:
-        # sign=+1: upper bound on G for v >= R; sign=-1: mirrored (lower bound for v <= -R).
-        h = (self.period / self.n_steps)[:, None]
-        M = self.mass[:, None]
-        W = self.velocity_scale[:, None]
-        mu = self.mu_plus if sign > 0 else self.mu_minus
-        rmu = self.ramp_mu_plus if sign > 0 else self.ramp_mu_minus
-        c = self.c_plus if sign > 0 else self.c_minus
-        psi_far = self._psi_sup(sign, far=True)
-        psi_all = self._psi_sup(sign, far=False)
-        base = sign * self.load - mu.sum(axis=2) - rmu.sum(axis=2)
-        C = (h * c.sum(axis=2) / M).sum(axis=1)
-        A_far = (h * (base + (self.psi_scale * psi_far[:, None, :]).sum(axis=2)) / M).sum(axis=1)
-        bad = (C <= 0) & (A_far >= 0)
+        lo, hi, force, _, _, _ = self._summary
+        bad = np.isnan(lo) | np.isnan(hi)
         if strict and np.any(bad):
             g = int(np.argmax(bad))
-            word = "forward" if sign > 0 else "backward"
+            side = 0 if np.isnan(hi[g]) else 1
+            word = "forward" if side == 0 else "backward"
             raise ValueError(
                 f"the friction can never hold the load: for large {word} velocities the mean force over a period "
-                f"is {A_far[g] * self.mass[g] / self.period[g]:+.6g} N (>= 0), so the dissipativity condition "
+                f"is {force[g, side]:+.6g} N (>= 0), so the dissipativity condition "
                 "cond:Dcoer fails and there is no attractor (e.g. a slope steeper than the friction allows, "
                 "or no friction at all)"
             )
-        A_near = (h * (base + (self.psi_scale * psi_all[:, None, :]).sum(axis=2)) / M).sum(axis=1)
-        A = np.where(A_near < 0, A_near, A_far)
-        r = np.where(A_near < 0, 0.0, self._psi_reach())
-        need = A - C * r >= 0
-        r = np.where(need, r + (A - C * r) / np.where(C > 0, C, 1.0) + 0.5 * W[:, 0], r)
-        R = W[:, 0] + r
-        psi = np.where(A_near[:, None] < 0, psi_all, psi_far)
-        ell = (base + (self.psi_scale * psi[:, None, :]).sum(axis=2) - c.sum(axis=2) * r[:, None]) / M
-        return np.where(bad, np.nan, R + (h * np.abs(ell)).sum(axis=1))
-
-    def _psi_sup(self, sign: int, far: bool) -> np.ndarray:
-        """Per contact: sup of sign*psi over sign*u >= 0 (far=False) or its value at sign*inf."""
-        G, P, L = self.psi_u.shape
-        out = np.zeros((G, P))
-        for g in range(G):
-            for i in range(P):
-                n = int(self.psi_n[g, i])
-                if n == 0:
-                    continue
-                u, v = self.psi_u[g, i, :n], sign * self.psi_v[g, i, :n]
-                if far:
-                    out[g, i] = v[-1] if sign > 0 else v[0]
-                else:
-                    mask = (sign * u) >= 0
-                    edge = float(np.interp(0.0, u, v))
-                    out[g, i] = max(edge, float(v[mask].max()) if mask.any() else edge, v[-1] if sign > 0 else v[0])
-        return out
-
-    def _psi_reach(self) -> np.ndarray:
-        """Slip beyond which every Stribeck table is constant (m/s)."""
-        G, P, _ = self.psi_u.shape
-        out = np.zeros(G)
-        for g in range(G):
-            for i in range(P):
-                n = int(self.psi_n[g, i])
-                if n:
-                    out[g] = max(out[g], abs(self.psi_u[g, i, 0]), abs(self.psi_u[g, i, n - 1]))
-        return out
-
+        return np.where(bad, np.nan, lo), np.where(bad, np.nan, hi)
 
 def build_sampled(
     period: np.ndarray,

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..gaits import DiscreteGaitSpace
-from ..limit_cycle import Tolerances, converge, limit_cycles
+from ..limit_cycle import LimitCycleBatch, Tolerances, converge, limit_cycles
 from ..models import DEFAULT_STEPS
 from ..sampled import SampledCrawler
 
@@ -38,26 +38,47 @@ def evaluate_sampled(
     velocity of the cycle reached from ``initial_velocity`` (m/s). Gaits without an
     attractor or whose search ran out of ``max_periods`` get ``valid = False``.
     """
-    if reward_mode not in REWARD_MODES:
-        raise ValueError(f"reward_mode must be one of {REWARD_MODES}, got {reward_mode!r}")
+    _check_mode(reward_mode)
     tol = Tolerances(max_periods=max_periods)
     lc = limit_cycles(sampled, n_steps, tol, from_rest=False, strict=False)
+    return _evaluation(lc, lambda g: sampled.select([g]), reward_mode, initial_velocity, n_steps, tol)
+
+
+def evaluate_actions(
+    space: DiscreteGaitSpace,
+    actions: np.ndarray,
+    contexts: np.ndarray,
+    reward_mode: str,
+    initial_velocity: float,
+    n_steps: int,
+    max_periods: int = 400,
+) -> GaitEvaluation:
+    """``evaluate_sampled`` of the gaits of these actions, through ``space.limit_cycles`` (chunked)."""
+    _check_mode(reward_mode)
+    tol = Tolerances(max_periods=max_periods)
+    acts = space.check_actions(actions)
+    ctx = np.broadcast_to(np.asarray(contexts, dtype=float), (acts.shape[0], 3))
+    lc = space.limit_cycles(acts, ctx, n_steps, tol, from_rest=False, strict=False)
+    one = lambda g: space.sample(acts[g], ctx[g], n_steps)  # noqa: E731
+    return _evaluation(lc, one, reward_mode, initial_velocity, n_steps, tol)
+
+
+def _check_mode(reward_mode: str) -> None:
+    if reward_mode not in REWARD_MODES:
+        raise ValueError(f"reward_mode must be one of {REWARD_MODES}, got {reward_mode!r}")
+
+
+def _evaluation(lc: LimitCycleBatch, one, reward_mode: str, initial_velocity: float, n_steps: int, tol: Tolerances):
     valid = lc.converged & np.isfinite(lc.velocity_low)
     velocity = lc.velocity_low.copy()
     if reward_mode == "from_state":
         for g in np.flatnonzero(valid & ~lc.unique):
-            rep = converge(sampled.select([g]), [initial_velocity], lc[int(g)], n_steps, tol)
+            rep = converge(one(int(g)), [initial_velocity], lc[int(g)], n_steps, tol)
             velocity[g] = rep.average_velocity[0] if rep.converged[0] else np.nan
             valid[g] = bool(rep.converged[0])
     return GaitEvaluation(
         velocity, lc.velocity_low, lc.velocity_high, lc.alpha, lc.beta, lc.unique, lc.periods, lc.residual, valid
     )
-
-
-def evaluate_actions(
-    space: DiscreteGaitSpace, actions: np.ndarray, contexts: np.ndarray, reward_mode: str, initial_velocity: float, n_steps: int
-) -> GaitEvaluation:
-    return evaluate_sampled(space.sample(actions, contexts, n_steps), reward_mode, initial_velocity, n_steps)
 
 
 def draw_context(rng: np.random.Generator, ranges: np.ndarray) -> np.ndarray:
