@@ -24,6 +24,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from .friction import _Scaled, anisotropic_dry
 from .limit_cycle import CHUNK, LimitCycleBatch, Tolerances, limit_cycles
@@ -34,6 +35,50 @@ from .schedules import PiecewiseLinear
 __all__ = ["Context", "DiscreteGaitSpace", "DecodedGait"]
 
 _PEAK_POINTS = 512
+
+
+@njit(cache=True)
+def _bounded_series(coeffs, basis_peak, basis):
+    """Fourier series ``coeffs`` (B, C, D) on ``basis`` (n, D), each divided by its peak over
+    ``basis_peak`` when that exceeds 1: (B, n, C). One pass, no temporaries per gait."""
+    B, C, D = coeffs.shape
+    n = basis.shape[0]
+    out = np.empty((B, n, C))
+    for b in range(B):
+        for c in range(C):
+            peak = 1.0
+            for p in range(basis_peak.shape[0]):
+                s = 0.0
+                for d in range(D):
+                    s += coeffs[b, c, d] * basis_peak[p, d]
+                if abs(s) > peak:
+                    peak = abs(s)
+            for p in range(n):
+                s = 0.0
+                for d in range(D):
+                    s += coeffs[b, c, d] * basis[p, d]
+                out[b, p, c] = s / peak
+    return out
+
+
+@njit(cache=True)
+def _chain_positions(links):
+    """Positions relative to the barycentre of equal masses joined by ``links`` (B, n, n - 1): (B, n, n)."""
+    B, n, L = links.shape
+    z = np.empty((B, n, L + 1))
+    for b in range(B):
+        for k in range(n):
+            x = 0.0
+            total = 0.0
+            z[b, k, 0] = 0.0
+            for j in range(L):
+                x += links[b, k, j]
+                z[b, k, j + 1] = x
+                total += x
+            mean = total / (L + 1)
+            for j in range(L + 1):
+                z[b, k, j] -= mean
+    return z
 
 
 @dataclass(frozen=True)
@@ -165,18 +210,13 @@ class DiscreteGaitSpace:
             frac = (tt - tk[j]) / (tk[1] - tk[0])
             return np.moveaxis(vals[..., j] * (1 - frac) + vals[..., j + 1] * frac, -1, 1)
 
-        B, C, D = coeffs.shape
-        H = (D - (1 if with_mean else 0)) // 2
-        flat = coeffs.reshape(B * C, D)
+        H = (coeffs.shape[2] - (1 if with_mean else 0)) // 2
 
-        def series(tt):  # (len(tt), B * C): one matrix product for the whole batch
+        def basis(tt):  # (len(tt), D): [1,] cos(2 pi k t / T), sin(2 pi k t / T), k = 1..H
             ph = 2 * np.pi * np.outer(tt, np.arange(1, H + 1)) / self.period
-            basis = np.concatenate([np.ones((tt.size, 1))] * with_mean + [np.cos(ph), np.sin(ph)], axis=1)
-            return basis @ flat.T
+            return np.concatenate([np.ones((tt.size, 1))] * with_mean + [np.cos(ph), np.sin(ph)], axis=1)
 
-        peak = np.abs(series(np.linspace(0.0, self.period, _PEAK_POINTS, endpoint=False))).max(axis=0)
-        vals = series(t) / np.maximum(peak, 1.0)
-        return np.ascontiguousarray(vals.reshape(t.size, B, C).transpose(1, 0, 2))
+        return _bounded_series(coeffs, basis(np.linspace(0.0, self.period, _PEAK_POINTS, endpoint=False)), basis(t))
 
     def _split(self, a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         n_l = self.n_links * self.link_dim
@@ -216,8 +256,7 @@ class DiscreteGaitSpace:
         ctx = np.broadcast_to(np.asarray(Context().as_array() if context is None else context, float), (B, 3))
         slope, fscale, mscale = ctx[:, 0], ctx[:, 1], ctx[:, 2]
         m = self.mass * mscale
-        x = np.concatenate([np.zeros(gait.links.shape[:2] + (1,)), np.cumsum(gait.links, axis=2)], axis=2)
-        z = x - x.mean(axis=2, keepdims=True)  # equal masses
+        z = _chain_positions(gait.links)
         weight = (m * GRAVITY * fscale)[:, None, None]
         mu_p = self.mu_forward * weight * gait.grips
         mu_m = self.mu_backward * weight * gait.grips

@@ -34,7 +34,6 @@ class SampledCrawler:
         mass: total mass M, kg, shape (G,).
         load: B at mid-step, N, shape (G, N).
         w: slip offsets of the P point contacts, m/s, shape (G, N, P).
-        kink: whether contact i's law has a breakpoint at zero slip, shape (G, P).
         mu_plus, mu_minus: dry forces, N, shape (G, N, P).
         c_plus, c_minus: viscous coefficients, N s/m, shape (G, N, P).
         psi_scale: Stribeck scale, shape (G, N, P).
@@ -50,7 +49,6 @@ class SampledCrawler:
     mass: np.ndarray
     load: np.ndarray
     w: np.ndarray
-    kink: np.ndarray
     mu_plus: np.ndarray
     mu_minus: np.ndarray
     c_plus: np.ndarray
@@ -233,7 +231,6 @@ def build_sampled(
                 if table is not None:
                     n = len(table[0])
                     psi_u[g, i, :n], psi_v[g, i, :n], psi_n[g, i] = table[0], table[1], n
-    kink = np.any(mu_plus + mu_minus > 0, axis=1) | np.any(c_plus != c_minus, axis=1)
     if ramp_z is None:
         empty = np.zeros((G, N, 0))
         wa = wb = rmp = rmm = empty
@@ -246,7 +243,6 @@ def build_sampled(
         mass=np.asarray(mass, dtype=float),
         load=np.asarray(load, dtype=float),
         w=w,
-        kink=kink,
         mu_plus=mu_plus,
         mu_minus=mu_minus,
         c_plus=c_plus,
