@@ -72,14 +72,6 @@ def _flow_coefficients(b, tau):
 
 
 @njit(cache=True, error_model="numpy")
-def _pick(a, g, k, i, merge):
-    """a[g, k, i] on the grid of ``merge`` (1 or 2) fine steps per step: pairs are averaged."""
-    if merge == 1:
-        return a[g, k, i]
-    return 0.5 * (a[g, 2 * k, i] + a[g, 2 * k + 1, i])
-
-
-@njit(cache=True, error_model="numpy")
 def fill_tables(g, merge, raw, D, sps):
     """Gait g's packed table (see ``TABLE``) into D, shape (N / merge, C), and its Stribeck scales
     over M into sps, shape (N / merge, P). ``raw``: the arrays of ``SampledCrawler.raw()``;
@@ -106,20 +98,36 @@ def fill_tables(g, merge, raw, D, sps):
     rm = np.empty(R)
     stri = False
     for k in range(N):
-        Bk = load[g, k] if merge == 1 else 0.5 * (load[g, 2 * k] + load[g, 2 * k + 1])
+        if merge == 1:
+            Bk = load[g, k]
+            for i in range(P):
+                wk[i] = w[g, k, i]
+                mp[i] = mup[g, k, i]
+                mm[i] = mum[g, k, i]
+                vp[i] = cp[g, k, i]
+                vm[i] = cm[g, k, i]
+                sps[k, i] = ps[g, k, i] * inv if psn[g, i] > 0 else 0.0
+            for r in range(R):
+                ra[r] = wa[g, k, r]
+                rb[r] = wb[g, k, r]
+                rp[r] = rmp[g, k, r]
+                rm[r] = rmm[g, k, r]
+        else:  # pairs of steps merged (w exactly, the rest averaged), as SampledCrawler.coarsened
+            Bk = 0.5 * (load[g, 2 * k] + load[g, 2 * k + 1])
+            for i in range(P):
+                wk[i] = 0.5 * (w[g, 2 * k, i] + w[g, 2 * k + 1, i])
+                mp[i] = 0.5 * (mup[g, 2 * k, i] + mup[g, 2 * k + 1, i])
+                mm[i] = 0.5 * (mum[g, 2 * k, i] + mum[g, 2 * k + 1, i])
+                vp[i] = 0.5 * (cp[g, 2 * k, i] + cp[g, 2 * k + 1, i])
+                vm[i] = 0.5 * (cm[g, 2 * k, i] + cm[g, 2 * k + 1, i])
+                sps[k, i] = 0.5 * (ps[g, 2 * k, i] + ps[g, 2 * k + 1, i]) * inv if psn[g, i] > 0 else 0.0
+            for r in range(R):
+                ra[r] = 0.5 * (wa[g, 2 * k, r] + wa[g, 2 * k + 1, r])
+                rb[r] = 0.5 * (wb[g, 2 * k, r] + wb[g, 2 * k + 1, r])
+                rp[r] = 0.5 * (rmp[g, 2 * k, r] + rmp[g, 2 * k + 1, r])
+                rm[r] = 0.5 * (rmm[g, 2 * k, r] + rmm[g, 2 * k + 1, r])
         for i in range(P):
-            wk[i] = _pick(w, g, k, i, merge)
-            mp[i] = _pick(mup, g, k, i, merge)
-            mm[i] = _pick(mum, g, k, i, merge)
-            vp[i] = _pick(cp, g, k, i, merge)
-            vm[i] = _pick(cm, g, k, i, merge)
-            sps[k, i] = _pick(ps, g, k, i, merge) * inv if psn[g, i] > 0 else 0.0
             stri = stri or sps[k, i] != 0.0
-        for r in range(R):
-            ra[r] = _pick(wa, g, k, r, merge)
-            rb[r] = _pick(wb, g, k, r, merge)
-            rp[r] = _pick(rmp, g, k, r, merge)
-            rm[r] = _pick(rmm, g, k, r, merge)
         # breakpoints with their owners: contact i, or ramp r's lower (P + 2r) / upper (P + 2r + 1) end
         nb = 0
         for i in range(P):
@@ -150,36 +158,37 @@ def fill_tables(g, merge, raw, D, sps):
             pos[own[j]] = j
         for j in range(K):
             D[k, j] = val[j] if j < nb else _INF
-        # interval j lies right of the breakpoints with sorted index < j: classify by index, not by
-        # value, so that tied breakpoints (empty intervals, never used) cannot confuse a side
+        # interval 0 (below every breakpoint): contacts with a breakpoint slip backward, ramps push forward;
+        # crossing breakpoint j changes its owner's part only
+        a = Bk
+        b = 0.0
+        for i in range(P):
+            if pos[i] == K:
+                a -= vp[i] * wk[i]
+                b += vp[i]
+            else:
+                a += mm[i] - vm[i] * wk[i]
+                b += vm[i]
+        for r in range(R):
+            if pos[P + 2 * r] < K:
+                a += rm[r]
         for j in range(K + 1):
-            a = Bk
-            b = 0.0
-            for i in range(P):
-                if pos[i] == K:
-                    a -= vp[i] * wk[i]
-                    b += vp[i]
-                elif pos[i] < j:
-                    a -= mp[i] + vp[i] * wk[i]
-                    b += vp[i]
+            if 0 < j <= nb:
+                o = own[j - 1]
+                if o < P:
+                    a += -(mm[o] - vm[o] * wk[o]) - (mp[o] + vp[o] * wk[o])
+                    b += vp[o] - vm[o]
                 else:
-                    a += mm[i] - vm[i] * wk[i]
-                    b += vm[i]
-            for r in range(R):
-                pl = pos[P + 2 * r]
-                if pl == K:
-                    continue
-                ph = pos[P + 2 * r + 1]
-                if ph < j:
-                    a -= rp[r]
-                elif pl >= j:
-                    a += rm[r]
-                else:
-                    lo = val[pl]
-                    hi = val[ph]
+                    r = (o - P) // 2
+                    lo = val[pos[P + 2 * r]]
+                    hi = val[pos[P + 2 * r + 1]]
                     s = (rm[r] + rp[r]) / (hi - lo) if hi > lo else 0.0
-                    a += rm[r] + s * lo
-                    b += s
+                    if (o - P) % 2 == 0:  # lower end: from +mu^- to the ramp rm - s (v - lo)
+                        a += s * lo
+                        b += s
+                    else:  # upper end: from the ramp to -mu^+
+                        a += -(rm[r] + s * lo) - rp[r]
+                        b -= s
             e, phi1, phi2 = _flow_coefficients(b * inv, h)
             D[k, K + j] = a * inv
             D[k, 2 * K + 1 + j] = b * inv
@@ -744,24 +753,34 @@ def _bound(sign, h, M, W, B, mu, c, rmu, ps, psu, psv, psn):
         if n > 0:
             far[i] = _psi_sup(sign, True, psu[i], psv[i], n)
             near[i] = _psi_sup(sign, False, psu[i], psv[i], n)
-            reach = max(reach, abs(psu[i, 0]), abs(psu[i, n - 1]))
-    C = 0.0
-    A_far = 0.0
-    A_near = 0.0
+            for x in (abs(psu[i, 0]), abs(psu[i, n - 1])):
+                reach = x if x > reach else reach
+    # per-step sums once; the bound itself then loops over steps only
+    base = np.empty(N)
+    c_k = np.empty(N)
+    c_sum = 0.0
+    far_sum = 0.0
+    near_sum = 0.0
     for k in range(N):
-        base = sign * B[k]
-        for i in range(P):
-            base -= mu[k, i]
-            C += h * c[k, i] / M
-        for r in range(rmu.shape[1]):
-            base -= rmu[k, r]
+        bk = sign * B[k]
+        ck = 0.0
         sf = 0.0
         sn = 0.0
         for i in range(P):
+            bk -= mu[k, i]
+            ck += c[k, i]
             sf += ps[k, i] * far[i]
             sn += ps[k, i] * near[i]
-        A_far += h * (base + sf) / M
-        A_near += h * (base + sn) / M
+        for q in range(rmu.shape[1]):
+            bk -= rmu[k, q]
+        base[k] = bk
+        c_k[k] = ck
+        c_sum += ck
+        far_sum += bk + sf
+        near_sum += bk + sn
+    C = h * c_sum / M
+    A_far = h * far_sum / M
+    A_near = h * near_sum / M
     if C <= 0.0 and A_far >= 0.0:
         return np.nan, A_far
     use_near = A_near < 0.0
@@ -769,14 +788,14 @@ def _bound(sign, h, M, W, B, mu, c, rmu, ps, psu, psv, psn):
     r = 0.0 if use_near else reach
     if A - C * r >= 0.0:
         r = r + (A - C * r) / (C if C > 0.0 else 1.0) + 0.5 * W
+    psi = near if use_near else far
     ell = 0.0
     for k in range(N):
-        e = sign * B[k]
+        e = base[k] - c_k[k] * r
         for i in range(P):
-            e += -mu[k, i] + ps[k, i] * (near[i] if use_near else far[i]) - c[k, i] * r
-        for q in range(rmu.shape[1]):
-            e -= rmu[k, q]
-        ell += h * abs(e / M)
+            e += ps[k, i] * psi[i]
+        ell += abs(e)
+    ell *= h / M
     return W + r + ell, A_far
 
 
@@ -796,12 +815,15 @@ def summarize(T, M, B, w, mup, mum, cp, cm, ps, psu, psv, psn, wa, wb, rmp, rmm)
     for g in range(G):
         peak = 1e-3
         has_dry = False
+        # conditional expressions: numba's float max() defeats the optimiser here
         for k in range(N):
             for i in range(P):
-                peak = max(peak, abs(w[g, k, i]))
+                x = abs(w[g, k, i])
+                peak = x if x > peak else peak
                 has_dry = has_dry or mup[g, k, i] + mum[g, k, i] > 0.0
             for r in range(R):
-                peak = max(peak, abs(wa[g, k, r]), abs(wb[g, k, r]))
+                x = abs(wa[g, k, r]) if abs(wa[g, k, r]) > abs(wb[g, k, r]) else abs(wb[g, k, r])
+                peak = x if x > peak else peak
                 has_dry = has_dry or rmp[g, k, r] + rmm[g, k, r] > 0.0
         stribeck = False
         for i in range(P):

@@ -82,8 +82,11 @@ def _evaluation(lc: LimitCycleBatch, one, reward_mode: str, initial_velocity: fl
 
 
 def draw_context(rng: np.random.Generator, ranges: np.ndarray) -> np.ndarray:
-    """One context ``[slope, friction_scale, mass_scale]`` uniformly within ``ranges`` (3, 2)."""
-    return rng.uniform(ranges[:, 0], ranges[:, 1])
+    """One context ``[slope, friction_scale, mass_scale]`` uniformly within ``ranges`` (3, 2).
+
+    The same numbers as ``rng.uniform(ranges[:, 0], ranges[:, 1])``, without its per-call cost.
+    """
+    return ranges[:, 0] + (ranges[:, 1] - ranges[:, 0]) * rng.random(3)
 
 
 def context_ranges(slope_range, friction_scale_range, mass_scale_range) -> np.ndarray:
