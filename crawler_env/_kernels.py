@@ -31,195 +31,134 @@ STATUS_PERIODS = 2  # a bounded search ran out of periods
 
 _INF = np.inf
 
-TABLE = """Columns of a table row (step k), for K breakpoints and P point contacts:
-    [0, K)                  breakpoints of G, ascending, padded with +inf
-    A  = [K, 2K + 1)        a_j: G(v) = a_j - b_j v on interval j (between breakpoints j - 1 and j), 1/M included
-    B  = [2K + 1, 3K + 2)   b_j
-    E  = [3K + 2, 4K + 3)   exp(-b_j h): the flow over a whole step without events, precomputed
-    P1 = [4K + 3, 5K + 4)   (1 - exp(-b_j h)) / b_j
-    P2 = [5K + 4, 6K + 5)   (h - P1_j) / b_j
-    GM = 6K + 5             |load| plus every dry force, over M (the jump a stuck contact can follow, per s)
-    W  = [6K + 6, 6K + 6 + P)   w_i, the slip offset of contact i
-    DRY = [6K + 6 + P, ...)     (mu_i^+ + mu_i^-) / M: positive where contact i can stick
+TABLE = """Columns of a table row (step k), for P point contacts and R ramp cells:
+    [9i, 9i + 9)      contact i: w at the step start, its slope over the step, w at the step end,
+                      w at mid-step (the difference quotient of the shape), then over M: mu^+, mu^-,
+                      c^+, c^-, and 1.0 where the law has a breakpoint at zero slip (dry, or c^+ != c^-)
+    [9P + 4r, +4)     ramp cell r: lowest and highest zero-slip velocity (-max(wa, wb), -min(wa, wb)),
+                      then over M: mu^+, mu^-
+    9P + 4R           load / M
+    9P + 4R + 1       |load| plus every dry force, over M (the jump a stuck contact can follow, per s)
 """
+
+_CW = 9  # columns per contact
+_W0, _SIG, _W1, _WM, _MP, _MM, _CP, _CM, _BP = range(_CW)
 
 
 @njit(cache=True)
-def table_width(n_breakpoints, n_contacts):
-    return 6 * n_breakpoints + 6 + 2 * n_contacts
+def table_width(n_contacts, n_ramps):
+    return _CW * n_contacts + 4 * n_ramps + 2
 
 
 @njit(cache=True, inline="always")
 def _dims(D, sps):
     P = sps.shape[1]
-    K = (D.shape[1] - 6 - 2 * P) // 6
-    return P, K
+    R = (D.shape[1] - 2 - _CW * P) // 4
+    return P, R
 
 
 @njit(cache=True, inline="always", error_model="numpy")
 def _flow_coefficients(b, tau):
-    """(exp(-b tau), (1 - exp(-b tau)) / b, (tau - that) / b): v' = a - b v over tau in closed form."""
+    """(exp(-b tau), phi1, phi2, phi3) with phi1 = (1 - exp(-b tau)) / b, phi2 = (tau - phi1) / b,
+    phi3 = (tau^2 / 2 - phi2) / b (their limits tau, tau^2 / 2, tau^3 / 6 at b = 0): the flow of
+    v' = a + beta t - b v over tau is v + (a - b v) phi1 + beta phi2, its integral v tau + (a - b v) phi2 + beta phi3."""
     if b == 0.0:
-        return 1.0, tau, 0.5 * tau * tau
+        return 1.0, tau, 0.5 * tau * tau, tau * tau * tau / 6.0
     bt = b * tau
     em1 = math.expm1(-bt)
     phi1 = -em1 / b
-    if abs(bt) < 1e-4:
-        phi2 = tau * tau * (0.5 - bt / 6.0 + bt * bt / 24.0)
+    if abs(bt) < 1e-3:
+        phi2 = tau * tau * (0.5 - bt / 6.0 + bt * bt / 24.0 - bt * bt * bt / 120.0)
+        phi3 = tau * tau * tau * (1.0 / 6.0 - bt / 24.0 + bt * bt / 120.0 - bt * bt * bt / 720.0)
     else:
         phi2 = (tau - phi1) / b
-    return 1.0 + em1, phi1, phi2
+        phi3 = (0.5 * tau * tau - phi2) / b
+    return 1.0 + em1, phi1, phi2, phi3
 
 
 @njit(cache=True, error_model="numpy")
-def fill_tables(g, merge, raw, D, sps):
-    """Gait g's packed table (see ``TABLE``) into D, shape (N / merge, C), and its Stribeck scales
-    over M into sps, shape (N / merge, P). ``raw``: the arrays of ``SampledCrawler.raw()``;
-    ``merge = 2`` builds the half-resolution gait (pairs of steps merged: w exactly, coefficients
-    averaged, as ``SampledCrawler.coarsened``). Returns whether the gait has a Stribeck part."""
+def _limited_slope(wp, w, wn, h):
+    """Slope of w over a step from its neighbours: monotonised-central limiter (0 at kinks and extrema),
+    so that a piecewise-linear shape keeps piecewise-constant slip offsets exactly."""
+    c = 0.5 * (wn - wp)
+    f = 2.0 * (wn - w)
+    b = 2.0 * (w - wp)
+    if c > 0.0 and f > 0.0 and b > 0.0:
+        m = c if c < f else f
+        return (m if m < b else b) / h
+    if c < 0.0 and f < 0.0 and b < 0.0:
+        m = c if c > f else f
+        return (m if m > b else b) / h
+    return 0.0
+
+
+@njit(cache=True, error_model="numpy")
+def fill_tables(g, raw, D, sps):
+    """Gait g's packed table (see ``TABLE``) into D, shape (N, C), and its Stribeck scales over M
+    into sps, shape (N, P). ``raw``: the arrays of ``SampledCrawler.raw()``. Returns whether the
+    gait has a Stribeck part.
+
+    Within a step, contact i's slip offset is linear in time, ``w_k + sigma_k (t - t_mid)``
+    (mean exactly the difference quotient ``w_k``, so a period still has zero net shape drift;
+    ``sigma_k`` from the neighbours, limited): the zero-slip velocities the integrator meets
+    move with the shape, which makes the scheme second order for smooth gaits.
+    """
     T, M, load, w, mup, mum, cp, cm, ps, psu, psv, psn, wa, wb, rmp, rmm = raw
     P = w.shape[2]
     R = wa.shape[2]
-    N = w.shape[1] // merge
-    K = P + 2 * R
+    N = w.shape[1]
     h = T[g] / N
     inv = 1.0 / M[g]
-    val = np.empty(K)
-    own = np.empty(K, dtype=np.int64)
-    pos = np.empty(P + 2 * R, dtype=np.int64)
-    wk = np.empty(P)
-    mp = np.empty(P)
-    mm = np.empty(P)
-    vp = np.empty(P)
-    vm = np.empty(P)
-    ra = np.empty(R)
-    rb = np.empty(R)
-    rp = np.empty(R)
-    rm = np.empty(R)
+    wm = w[g]
+    L = _CW * P + 4 * R
     stri = False
     for k in range(N):
-        if merge == 1:
-            Bk = load[g, k]
-            for i in range(P):
-                wk[i] = w[g, k, i]
-                mp[i] = mup[g, k, i]
-                mm[i] = mum[g, k, i]
-                vp[i] = cp[g, k, i]
-                vm[i] = cm[g, k, i]
-                sps[k, i] = ps[g, k, i] * inv if psn[g, i] > 0 else 0.0
-            for r in range(R):
-                ra[r] = wa[g, k, r]
-                rb[r] = wb[g, k, r]
-                rp[r] = rmp[g, k, r]
-                rm[r] = rmm[g, k, r]
-        else:  # pairs of steps merged (w exactly, the rest averaged), as SampledCrawler.coarsened
-            Bk = 0.5 * (load[g, 2 * k] + load[g, 2 * k + 1])
-            for i in range(P):
-                wk[i] = 0.5 * (w[g, 2 * k, i] + w[g, 2 * k + 1, i])
-                mp[i] = 0.5 * (mup[g, 2 * k, i] + mup[g, 2 * k + 1, i])
-                mm[i] = 0.5 * (mum[g, 2 * k, i] + mum[g, 2 * k + 1, i])
-                vp[i] = 0.5 * (cp[g, 2 * k, i] + cp[g, 2 * k + 1, i])
-                vm[i] = 0.5 * (cm[g, 2 * k, i] + cm[g, 2 * k + 1, i])
-                sps[k, i] = 0.5 * (ps[g, 2 * k, i] + ps[g, 2 * k + 1, i]) * inv if psn[g, i] > 0 else 0.0
-            for r in range(R):
-                ra[r] = 0.5 * (wa[g, 2 * k, r] + wa[g, 2 * k + 1, r])
-                rb[r] = 0.5 * (wb[g, 2 * k, r] + wb[g, 2 * k + 1, r])
-                rp[r] = 0.5 * (rmp[g, 2 * k, r] + rmp[g, 2 * k + 1, r])
-                rm[r] = 0.5 * (rmm[g, 2 * k, r] + rmm[g, 2 * k + 1, r])
-        for i in range(P):
-            stri = stri or sps[k, i] != 0.0
-        # breakpoints with their owners: contact i, or ramp r's lower (P + 2r) / upper (P + 2r + 1) end
-        nb = 0
-        for i in range(P):
-            if mp[i] + mm[i] > 0.0 or vp[i] != vm[i]:
-                val[nb] = -wk[i]
-                own[nb] = i
-                nb += 1
-        for r in range(R):
-            if rp[r] + rm[r] > 0.0:
-                val[nb] = -(ra[r] if ra[r] > rb[r] else rb[r])
-                own[nb] = P + 2 * r
-                val[nb + 1] = -(ra[r] if ra[r] < rb[r] else rb[r])
-                own[nb + 1] = P + 2 * r + 1
-                nb += 2
-        for j in range(1, nb):  # insertion sort; stable, so a ramp's ends keep their order on ties
-            x = val[j]
-            o = own[j]
-            m = j - 1
-            while m >= 0 and val[m] > x:
-                val[m + 1] = val[m]
-                own[m + 1] = own[m]
-                m -= 1
-            val[m + 1] = x
-            own[m + 1] = o
-        for j in range(P + 2 * R):
-            pos[j] = K
-        for j in range(nb):
-            pos[own[j]] = j
-        for j in range(K):
-            D[k, j] = val[j] if j < nb else _INF
-        # interval 0 (below every breakpoint): contacts with a breakpoint slip backward, ramps push forward;
-        # crossing breakpoint j changes its owner's part only
-        a = Bk
-        b = 0.0
-        for i in range(P):
-            if pos[i] == K:
-                a -= vp[i] * wk[i]
-                b += vp[i]
-            else:
-                a += mm[i] - vm[i] * wk[i]
-                b += vm[i]
-        for r in range(R):
-            if pos[P + 2 * r] < K:
-                a += rm[r]
-        for j in range(K + 1):
-            if 0 < j <= nb:
-                o = own[j - 1]
-                if o < P:
-                    a += -(mm[o] - vm[o] * wk[o]) - (mp[o] + vp[o] * wk[o])
-                    b += vp[o] - vm[o]
-                else:
-                    r = (o - P) // 2
-                    lo = val[pos[P + 2 * r]]
-                    hi = val[pos[P + 2 * r + 1]]
-                    s = (rm[r] + rp[r]) / (hi - lo) if hi > lo else 0.0
-                    if (o - P) % 2 == 0:  # lower end: from +mu^- to the ramp rm - s (v - lo)
-                        a += s * lo
-                        b += s
-                    else:  # upper end: from the ramp to -mu^+
-                        a += -(rm[r] + s * lo) - rp[r]
-                        b -= s
-            e, phi1, phi2 = _flow_coefficients(b * inv, h)
-            D[k, K + j] = a * inv
-            D[k, 2 * K + 1 + j] = b * inv
-            D[k, 3 * K + 2 + j] = e
-            D[k, 4 * K + 3 + j] = phi1
-            D[k, 5 * K + 4 + j] = phi2
+        kp = k - 1 if k > 0 else N - 1
+        kn = k + 1 if k + 1 < N else 0
+        Bk = load[g, k]
         gmax = Bk if Bk > 0.0 else -Bk
         for i in range(P):
-            gmax += mp[i] + mm[i]
+            o = _CW * i
+            mp, mm, vp, vm = mup[g, k, i], mum[g, k, i], cp[g, k, i], cm[g, k, i]
+            sc = ps[g, k, i]
+            sig = _limited_slope(wm[kp, i], wm[k, i], wm[kn, i], h)
+            D[k, o + _W0] = wm[k, i] - 0.5 * h * sig
+            D[k, o + _SIG] = sig
+            D[k, o + _W1] = wm[k, i] + 0.5 * h * sig
+            D[k, o + _WM] = wm[k, i]
+            D[k, o + _MP] = mp * inv
+            D[k, o + _MM] = mm * inv
+            D[k, o + _CP] = vp * inv
+            D[k, o + _CM] = vm * inv
+            D[k, o + _BP] = 1.0 if (mp + mm > 0.0 or vp != vm) else 0.0
+            gmax += mp + mm
+            sps[k, i] = sc * inv if psn[g, i] > 0 else 0.0
+            stri = stri or sps[k, i] != 0.0
         for r in range(R):
-            gmax += rp[r] + rm[r]
-        D[k, 6 * K + 5] = gmax * inv
-        for i in range(P):
-            D[k, 6 * K + 6 + i] = wk[i]
-            D[k, 6 * K + 6 + P + i] = (mp[i] + mm[i]) * inv
+            o = _CW * P + 4 * r
+            xa, xb, rp, rm = wa[g, k, r], wb[g, k, r], rmp[g, k, r], rmm[g, k, r]
+            D[k, o] = -(xa if xa > xb else xb)
+            D[k, o + 1] = -(xa if xa < xb else xb)
+            D[k, o + 2] = rp * inv
+            D[k, o + 3] = rm * inv
+            gmax += rp + rm
+        D[k, L] = Bk * inv
+        D[k, L + 1] = gmax * inv
     return stri
 
 
 @njit(cache=True, error_model="numpy")
-def build_tables(merge, raw):
+def build_tables(raw):
     """Kernel arguments of every gait: (h (G,), tables (G, N, C), Stribeck flag (G,), scales (G, N, P))."""
     T = raw[0]
     w = raw[3]
     G, N, P = w.shape
     R = raw[12].shape[2]
-    N //= merge
-    D = np.empty((G, N, table_width(P + 2 * R, P)))
+    D = np.empty((G, N, table_width(P, R)))
     sps = np.empty((G, N, P))
     stri = np.empty(G, dtype=np.bool_)
     for g in range(G):
-        stri[g] = fill_tables(g, merge, raw, D[g], sps[g])
+        stri[g] = fill_tables(g, raw, D[g], sps[g])
     return T / N, D, stri, sps
 
 
@@ -243,152 +182,360 @@ def _psi_eval(u, uu, vv, i, n):
 
 
 @njit(cache=True, error_model="numpy")
-def _psi_linear(v, k, D, W, sps, psu, psv, psn):
-    """The Stribeck part linearised at v, per unit mass: G gets a0 - b0 v from it."""
+def _psi_linear(v, k, D, sps, psu, psv, psn):
+    """The Stribeck part linearised at v (slips at mid-step), per unit mass: G gets a0 - b0 v from it."""
     a0 = 0.0
     b0 = 0.0
     for i in range(sps.shape[1]):
         if psn[i] > 0 and sps[k, i] != 0.0:
-            val, slope = _psi_eval(v + D[k, W + i], psu, psv, i, psn[i])
+            val, slope = _psi_eval(v + D[k, _CW * i + _WM], psu, psv, i, psn[i])
             a0 += sps[k, i] * (val - slope * v)
             b0 -= sps[k, i] * slope
     return a0, b0
 
 
+@njit(cache=True, inline="always")
+def _side(u, idx, z1, s1, z2, s2):
+    """Which side of its zero slip breakpoint idx is on: chosen for the breakpoints v sits on (z1, z2)."""
+    if idx == z1:
+        return s1
+    if idx == z2:
+        return s2
+    if u > 0.0:
+        return 1
+    if u < 0.0:
+        return -1
+    return s1 if s1 != 0 else 1
+
+
 @njit(cache=True, error_model="numpy")
-def _locate(v, k, D, K):
-    """(number of breakpoints < v, number <= v): the intervals left and right of v."""
-    jl = 0
-    while jl < K and D[k, jl] < v:
-        jl += 1
-    jr = jl
-    while jr < K and D[k, jr] == v:
-        jr += 1
-    return jl, jr
+def _coeffs(v, s, k, D, P, R, z1, s1, z2, s2, a0, b0):
+    """G near (v, s) on step k: (A, beta, b) with G(v', s + t) = A + beta t - b v' while no slip changes sign.
+
+    Breakpoints are numbered: contact i, ramp r's lower end P + 2r, upper end P + 2r + 1; those v
+    sits on (z1, z2) take the sides s1, s2; ``a0 - b0 v`` is the linearised Stribeck part."""
+    L = _CW * P + 4 * R
+    A = D[k, L] + a0
+    beta = 0.0
+    b = b0
+    for i in range(P):
+        o = _CW * i
+        w0 = D[k, o + _W0]
+        sig = D[k, o + _SIG]
+        if _side(v + w0 + sig * s, i, z1, s1, z2, s2) > 0:
+            A -= D[k, o + _MP] + D[k, o + _CP] * (w0 + sig * s)
+            beta -= D[k, o + _CP] * sig
+            b += D[k, o + _CP]
+        else:
+            A += D[k, o + _MM] - D[k, o + _CM] * (w0 + sig * s)
+            beta -= D[k, o + _CM] * sig
+            b += D[k, o + _CM]
+    for r in range(R):
+        o = _CW * P + 4 * r
+        lo = D[k, o]
+        hi = D[k, o + 1]
+        if _side(v - hi, P + 2 * r + 1, z1, s1, z2, s2) > 0:
+            A -= D[k, o + 2]
+        elif _side(v - lo, P + 2 * r, z1, s1, z2, s2) < 0 or hi <= lo:
+            A += D[k, o + 3]
+        else:
+            sl = (D[k, o + 3] + D[k, o + 2]) / (hi - lo)
+            A += D[k, o + 3] + sl * lo
+            b += sl
+    return A, beta, b
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _hit_time(v, a, b, target):
-    """Time for v' = a - b v to go from v to target (inf if never)."""
-    if target == _INF or target == -_INF:
-        return _INF
-    g = a - b * v
-    if g == 0.0:
-        return _INF
-    if b == 0.0:
-        t = (target - v) / g
-        return t if t > 0 else _INF
-    x = -b * (target - v) / g
-    if x <= -1.0:
-        return _INF
-    t = -math.log1p(x) / b
-    return t if t > 0 else _INF
+def _slip(fc, g, beta, b, sig, t):
+    """Slip after t of free flow (v' = a + beta t - b v, g = a - b v now) relative to a breakpoint
+    moving at -sig, and its rate: (f(t), f'(t)) with f(0) = fc."""
+    e, p1, p2, _ = _flow_coefficients(b, t)
+    return fc + g * p1 + beta * p2 + sig * t, g * e + beta * p1 + sig
 
 
 @njit(cache=True, error_model="numpy")
-def _stuck_contact(v, kp, D, P, K):
+def _next_root(fc, g, beta, b, sig, tmax, on):
+    """First time in (0, tmax] the slip f (see ``_slip``) vanishes, inf if none. ``on``: f(0) = 0 now
+    and the crossing at 0 does not count. f'' has one sign, so f has at most two roots: the ends
+    and the extremum bracket them; a safeguarded Newton iteration solves the bracket."""
+    if b == 0.0 and beta == 0.0:
+        rate = g + sig
+        if on or rate == 0.0:
+            return _INF
+        t = -fc / rate
+        return t if 0.0 < t <= tmax else _INF
+    fend, _ = _slip(fc, g, beta, b, sig, tmax)
+    tstar = -1.0
+    if b != 0.0:
+        den = g - beta / b
+        num = -(sig + beta / b)
+        if den != 0.0 and num / den > 0.0:
+            tstar = -math.log(num / den) / b
+    elif beta != 0.0:
+        tstar = -(g + sig) / beta
+    if on or fc == 0.0:
+        if not (0.0 < tstar < tmax):
+            return _INF
+        fs, _ = _slip(fc, g, beta, b, sig, tstar)
+        if fs == 0.0:
+            return tstar
+        if fend == 0.0:
+            return tmax
+        if (fs > 0.0) == (fend > 0.0):
+            return _INF
+        lo, flo, hi = tstar, fs, tmax
+    else:
+        if fend == 0.0:
+            return tmax
+        if (fend > 0.0) != (fc > 0.0):
+            lo, flo, hi = 0.0, fc, tmax
+        elif 0.0 < tstar < tmax:
+            fs, _ = _slip(fc, g, beta, b, sig, tstar)
+            if fs == 0.0:
+                return tstar
+            if (fs > 0.0) == (fc > 0.0):
+                return _INF
+            lo, flo, hi = 0.0, fc, tstar
+        else:
+            return _INF
+    t = 0.5 * (lo + hi)
+    for _ in range(60):
+        ft, dft = _slip(fc, g, beta, b, sig, t)
+        if ft == 0.0:
+            return t
+        if (ft > 0.0) == (flo > 0.0):
+            lo, flo = t, ft
+        else:
+            hi = t
+        if hi - lo <= 1e-15 * tmax:
+            break
+        tn = t - ft / dft if dft != 0.0 else lo - 1.0
+        t = tn if lo < tn < hi else 0.5 * (lo + hi)
+    return hi
+
+
+@njit(cache=True, inline="always")
+def _line(k, D, P, q):
+    """Breakpoint q on step k as a zero-slip velocity -(w0 + sig t): (w0, sig, w at the step end)."""
+    if q < P:
+        o = _CW * q
+        return D[k, o + _W0], D[k, o + _SIG], D[k, o + _W1]
+    end = -D[k, _CW * P + 4 * ((q - P) // 2) + (q - P) % 2]
+    return end, 0.0, end
+
+
+@njit(cache=True, error_model="numpy")
+def _stuck_contact(v, kp, D, P):
     """The contact that sticks at the end of step kp (v = -w_i there, with dry friction), or -1."""
-    W = 6 * K + 6
     for i in range(P):
-        if D[kp, W + P + i] > 0.0 and v + D[kp, W + i] == 0.0:
+        o = _CW * i
+        if D[kp, o + _MP] + D[kp, o + _MM] > 0.0 and v + D[kp, o + _W1] == 0.0:
             return i
     return -1
 
 
 @njit(cache=True, error_model="numpy")
-def _stays_stuck(c, k, kp, kn, h, D, K, a0, b0):
-    """Whether contact c, stuck at the end of step kp, sticks through step k.
-
-    A contact sticking across a smooth part of the shape follows ``v = -z_c'(t)``; the
-    step-wise constant ``w`` makes it jump at the node. It sticks the whole step if it
-    can under the new data (``-z_c'' in G(-w_c)``, with ``a0 - b0 v`` the Stribeck part
-    at ``-w_c``) and the jump is one a stuck contact can follow (``|dw| <= h G_max``,
-    which excludes kinks like ``ex:dry``'s triangle wave).
-    """
-    W = 6 * K + 6
-    dw = D[k, W + c] - D[kp, W + c]
-    lim = h * D[k, 6 * K + 5]
-    if dw > lim or -dw > lim:
+def _holds(v, s, k, D, P, R, c, j, sj, a0, b0):
+    """Whether breakpoint c can stick at (v, s): G jumps there and -w_c' in [G^+, G^-]
+    (breakpoint j, also at zero slip, on side sj)."""
+    if c < P and D[k, _CW * c + _MP] + D[k, _CW * c + _MM] <= 0.0:
         return False
-    vc = -D[k, W + c]
-    # sticking on, v must accelerate like -z_c'' (centred difference at step k)
-    required = -(D[kn, W + c] - D[kp, W + c]) / (2.0 * h)
-    jl, jr = _locate(vc, k, D, K)
-    gp = D[k, K + jr] + a0 - (D[k, 2 * K + 1 + jr] + b0) * vc
-    gm = D[k, K + jl] + a0 - (D[k, 2 * K + 1 + jl] + b0) * vc
-    return gm >= required >= gp and gm > gp
+    Ap, _, bp = _coeffs(v, s, k, D, P, R, c, 1, j, sj, a0, b0)
+    Am, _, bm = _coeffs(v, s, k, D, P, R, c, -1, j, sj, a0, b0)
+    gp = Ap - bp * v
+    gm = Am - bm * v
+    _, sig, _ = _line(k, D, P, c)
+    return gm > gp and gp <= -sig <= gm
 
 
 @njit(cache=True, error_model="numpy")
-def _step(v, k, kp, kn, h, D, K, c, a0, b0, a0c, b0c, max_events):
-    """One step of length h from velocity v (kp, kn: the previous and next step, periodically).
+def _step(v, k, kp, h, D, P, R, c, a0, b0, a0c, b0c, max_events):
+    """One step of length h from velocity v (kp: the previous step, periodically).
 
     ``c``: the contact stuck at the end of step kp (or -1); ``a0 - b0 v``: the Stribeck part
-    linearised at v, and ``a0c, b0c`` at ``-w_c`` (zeros without Stribeck friction).
-    Returns (v1, integral of v, dv1/dv, d integral/dv, status).
+    linearised at v, and ``a0c, b0c`` at the stuck contact's zero-slip velocity.
+    Free flight between events is ``v' = A + beta t - b v`` in closed form; an event is a
+    contact's slip reaching zero (its zero-slip velocity moves with the shape) or a ramp end.
+    At an event the contact passes (saltation ratio of the slip rates), or sticks: then
+    ``v = -w_c(t)`` until another breakpoint crosses it or (viscous laws) the friction can no
+    longer hold it; a crossing contact may take the stick over.
+    Returns (v1, integral of v, dv1/dv, d integral/dv, stuck at the end, status).
     """
-    if c >= 0 and _stays_stuck(c, k, kp, kn, h, D, K, a0c, b0c):
-        vc = -D[k, 6 * K + 6 + c]
-        return vc, vc * h, 0.0, 0.0, STATUS_OK
-    A = K
-    Bc = 2 * K + 1
-    tau = h
+    s = 0.0
     x = 0.0
     d = 1.0
     xd = 0.0
-    side = 0
-    g_before = 0.0
-    for _ in range(max_events):
-        jl, jr = _locate(v, k, D, K)
-        ar = D[k, A + jr] + a0
-        br = D[k, Bc + jr] + b0
-        gp = ar - br * v
-        if gp > 0.0:
-            j = jr
-            a, b = ar, br
-            target = D[k, jr] if jr < K else _INF
-            if side > 0 and g_before != 0.0:
-                d *= gp / g_before  # saltation ratio of the crossing just made
-            side = 1
-        else:
-            al = D[k, A + jl] + a0
-            bl = D[k, Bc + jl] + b0
-            gm = al - bl * v
-            if gm < 0.0:
-                j = jl
-                a, b = al, bl
-                target = D[k, jl - 1] if jl > 0 else -_INF
-                if side < 0 and g_before != 0.0:
-                    d *= gm / g_before
-                side = -1
-            elif gm > gp:
-                # G jumps across 0 here: the contact sticks until the step ends
-                return v, x + v * tau, 0.0, xd, STATUS_OK
+    stuck = -1
+    z1 = -1
+    s1 = 0
+    z2 = -1
+    s2 = 0
+    if c >= 0:
+        # carried across the node when the jump of w there is one a stuck contact can follow
+        # (|dw| <= h G_max: smooth shapes; not ex:dry's kinks) and the friction holds it
+        o = _CW * c
+        jump = D[k, o + _W0] - D[kp, o + _W1]
+        vc = -D[k, o + _W0]
+        if (jump if jump > 0.0 else -jump) <= h * D[k, _CW * P + 4 * R + 1] and _holds(
+            vc, 0.0, k, D, P, R, c, -1, 0, a0c, b0c
+        ):
+            stuck = c
+            v = vc
+            d = 0.0
+            a0, b0 = a0c, b0c
+    if stuck < 0:
+        # a step may start exactly at a zero-slip velocity (where the last one stuck): decide there
+        for q in range(P + 2 * R):
+            if q < P:
+                hit = D[k, _CW * q + _BP] != 0.0 and v + D[k, _CW * q + _W0] == 0.0
             else:
-                j = jr  # G = 0 on both sides: an equilibrium of the smooth flow
-                a, b = ar, br
-                target = _INF
-                side = 1
-        g = a - b * v
-        if tau == h and b0 == 0.0:
-            e, phi1, phi2 = D[k, 3 * K + 2 + j], D[k, 4 * K + 3 + j], D[k, 5 * K + 4 + j]
+                o_r = _CW * P + 4 * ((q - P) // 2)
+                hit = D[k, o_r + 2] + D[k, o_r + 3] > 0.0 and v == D[k, o_r + (q - P) % 2]
+            if hit:
+                s1, _ = _arrive(v, 0.0, k, D, P, R, q, a0, b0)
+                if s1 == 0:
+                    stuck = q
+                    d = 0.0
+                else:
+                    z1 = q
+                break
+    for _ in range(max_events):
+        if stuck >= 0:
+            w0c, sc, w1c = _line(k, D, P, stuck)
+            Ap, bep, bp = _coeffs(v, s, k, D, P, R, stuck, 1, z2, s2, a0, b0)
+            Am, bem, bm = _coeffs(v, s, k, D, P, R, stuck, -1, z2, s2, a0, b0)
+            gp = Ap - bp * v
+            gm = Am - bm * v
+            r = -sc
+            t_ev = h - s
+            ev = -1
+            # viscous parts change the friction bounds along v = -w_c(t): they may stop holding
+            dgp = bep + bp * sc
+            dgm = bem + bm * sc
+            if dgp > 0.0:
+                t = (r - gp) / dgp
+                if 0.0 < t < t_ev:
+                    t_ev, ev = t, -2
+            if dgm < 0.0:
+                t = (r - gm) / dgm
+                if 0.0 < t < t_ev:
+                    t_ev, ev = t, -3
+            for j in range(P):
+                oj = _CW * j
+                if j == stuck or j == z2 or D[k, oj + _BP] == 0.0:
+                    continue
+                rate = D[k, oj + _SIG] - sc
+                if rate != 0.0:
+                    t = -((D[k, oj + _W0] - w0c) + rate * s) / rate
+                    if 0.0 < t < t_ev:
+                        t_ev, ev = t, j
+            if sc != 0.0:
+                for q in range(P, P + 2 * R):
+                    if q == z2:
+                        continue
+                    o_r = _CW * P + 4 * ((q - P) // 2)
+                    end = D[k, o_r + (q - P) % 2]
+                    if D[k, o_r + 2] + D[k, o_r + 3] > 0.0:
+                        t = (v - end) / sc
+                        if 0.0 < t < t_ev:
+                            t_ev, ev = t, q
+            x -= (w0c + sc * (s + 0.5 * t_ev)) * t_ev
+            if ev == -1:
+                return -w1c, x, 0.0, xd, True, STATUS_OK
+            s += t_ev
+            v = -(w0c + sc * s)
+            z2 = -1
+            if ev == -2 or ev == -3:
+                z1, s1 = stuck, (1 if ev == -2 else -1)
+                stuck = -1
+                continue
+            if ev >= P:  # a ramp end: G stays continuous, only its slope changes
+                z2, s2 = ev, (1 if -sc > 0.0 else -1)
+                continue
+            dj = 1 if D[k, _CW * ev + _SIG] > sc else -1  # ev's side if v keeps following the stuck one
+            if _holds(v, s, k, D, P, R, stuck, ev, dj, a0, b0):
+                z2, s2 = ev, dj
+                continue
+            if _holds(v, s, k, D, P, R, ev, stuck, -dj, a0, b0):
+                z2, s2 = stuck, -dj
+                stuck = ev
+                continue
+            # neither holds: both slip, on the sides whose slip rates agree with the motion
+            z1, z2 = stuck, ev
+            stuck = -1
+            _, sa, _ = _line(k, D, P, z1)
+            sb = D[k, _CW * z2 + _SIG]
+            s1, s2 = 1, 1
+            for sa_side, sb_side in ((1, 1), (-1, -1), (1, -1), (-1, 1)):
+                A, _, b = _coeffs(v, s, k, D, P, R, z1, sa_side, z2, sb_side, a0, b0)
+                gg = A - b * v
+                if (gg + sa) * sa_side > 0.0 and (gg + sb) * sb_side > 0.0:
+                    s1, s2 = sa_side, sb_side
+                    break
+            continue
+        # free flight
+        A, beta, b = _coeffs(v, s, k, D, P, R, z1, s1, z2, s2, a0, b0)
+        g = A - b * v
+        t_ev = h - s
+        ev = -1
+        for i in range(P):
+            o = _CW * i
+            if D[k, o + _BP] == 0.0:
+                continue
+            sig = D[k, o + _SIG]
+            t = _next_root(v + D[k, o + _W0] + sig * s, g, beta, b, sig, t_ev, i == z1 or i == z2)
+            if t < t_ev:
+                t_ev, ev = t, i
+        for q in range(P, P + 2 * R):
+            o_r = _CW * P + 4 * ((q - P) // 2)
+            if D[k, o_r + 2] + D[k, o_r + 3] > 0.0:
+                t = _next_root(v - D[k, o_r + (q - P) % 2], g, beta, b, 0.0, t_ev, q == z1 or q == z2)
+                if t < t_ev:
+                    t_ev, ev = t, q
+        e, p1, p2, p3 = _flow_coefficients(b, t_ev)
+        x += v * t_ev + g * p2 + beta * p3
+        xd += d * p1
+        if ev == -1:
+            return v + g * p1 + beta * p2, x, d * e, xd, False, STATUS_OK
+        if ev < P:
+            sig = D[k, _CW * ev + _SIG]
+            rel = g * e + beta * p1 + sig  # slip rate on arrival
+            s += t_ev
+            v = -(D[k, _CW * ev + _W0] + sig * s)
         else:
-            e, phi1, phi2 = _flow_coefficients(b, tau)
-        # v moves monotonically to v + g phi1 (b >= 0 outside Stribeck parts): a target beyond is not reached
-        if b >= 0.0 and (target > v + g * phi1 if side > 0 else target < v + g * phi1):
-            t_hit = _INF
-        else:
-            t_hit = _hit_time(v, a, b, target)
-        if t_hit >= tau:
-            return v + g * phi1, x + v * tau + g * phi2, d * e, xd + d * phi1, STATUS_OK
-        e, phi1, phi2 = _flow_coefficients(b, t_hit)
-        x += v * t_hit + g * phi2
-        xd += d * phi1
+            sig = 0.0
+            rel = g * e + beta * p1
+            s += t_ev
+            v = D[k, _CW * P + 4 * ((ev - P) // 2) + (ev - P) % 2]
         d *= e
-        tau -= t_hit
-        g_before = a - b * target
-        v = target
-    return v, x, d, xd, STATUS_EVENTS
+        z2 = -1
+        s1, after = _arrive(v, s, k, D, P, R, ev, a0, b0)
+        if s1 == 0:
+            stuck, z1 = ev, -1
+            d = 0.0
+            continue
+        z1 = ev
+        if rel != 0.0 and after != 0.0:
+            d *= after / rel  # saltation ratio: slip rates after and before the crossing
+    return v, x, d, xd, False, STATUS_EVENTS
+
+
+@njit(cache=True, error_model="numpy")
+def _arrive(v, s, k, D, P, R, q, a0, b0):
+    """At breakpoint q's zero-slip velocity v at time s: the side the motion leaves to (+1, -1), or 0
+    when it sticks (G jumps across -w_q' there and the friction holds it), and the slip rate after."""
+    _, sig, _ = _line(k, D, P, q)
+    Ap, _, bp = _coeffs(v, s, k, D, P, R, q, 1, -1, 0, a0, b0)
+    gp = Ap - bp * v + sig
+    if gp > 0.0:
+        return 1, gp
+    Am, _, bm = _coeffs(v, s, k, D, P, R, q, -1, -1, 0, a0, b0)
+    gm = Am - bm * v + sig
+    if gm < 0.0:
+        return -1, gm
+    if gm > gp and (q >= P or D[k, _CW * q + _MP] + D[k, _CW * q + _MM] > 0.0):
+        return 0, 0.0
+    return 1, 0.0  # G + sig = 0 on both sides: it moves with its breakpoint
 
 
 MODE_PLAIN = 0
@@ -408,27 +555,25 @@ def _run(v, periods, h, D, stri, sps, psu, psv, psn, rec, mode):
     finite time an evaluation costs a few steps instead of a period. The record then
     describes this motion.
     """
-    P, K = _dims(D, sps)
+    P, R = _dims(D, sps)
     n = D.shape[0]
-    W = 6 * K + 6
-    max_events = 2 * K + 4
+    max_events = 4 * (P + 2 * R) + 8
     x = 0.0
     d = 1.0
     xd = 0.0
     for q in range(periods):
         for k in range(n):
             kp = k - 1 if k > 0 else n - 1
-            kn = k + 1 if k + 1 < n else 0
-            c = _stuck_contact(v, kp, D, P, K)
+            c = _stuck_contact(v, kp, D, P)
             a0 = 0.0
             b0 = 0.0
             a0c = 0.0
             b0c = 0.0
             if stri:
-                a0, b0 = _psi_linear(v, k, D, W, sps, psu, psv, psn)
+                a0, b0 = _psi_linear(v, k, D, sps, psu, psv, psn)
                 if c >= 0:
-                    a0c, b0c = _psi_linear(-D[k, W + c], k, D, W, sps, psu, psv, psn)
-            v, dx, dk, dq, status = _step(v, k, kp, kn, h, D, K, c, a0, b0, a0c, b0c, max_events)
+                    a0c, b0c = _psi_linear(-D[k, _CW * c + _W0], k, D, sps, psu, psv, psn)
+            v, dx, dk, dq, _, status = _step(v, k, kp, h, D, P, R, c, a0, b0, a0c, b0c, max_events)
             if status != STATUS_OK:
                 return v, x, d, xd, status
             x += dx
@@ -479,9 +624,8 @@ def period_map_batch(gait, v0, h, D, stri, sps, psu, psv, psn):
 @njit(cache=True, error_model="numpy")
 def trajectory(v, periods, h, D, stri, sps, psu, psv, psn):
     """Velocity and displacement at every step end over ``periods`` periods, and stuck contacts."""
-    P, K = _dims(D, sps)
+    P, _ = _dims(D, sps)
     n = D.shape[0]
-    W = 6 * K + 6
     rec = np.empty((4, periods * n))
     _, _, _, _, status = _run(v, periods, h, D, stri, sps, psu, psv, psn, rec, MODE_RECORD)
     vs = np.empty(periods * n + 1)
@@ -489,14 +633,15 @@ def trajectory(v, periods, h, D, stri, sps, psu, psv, psn):
     stuck = np.zeros((periods * n + 1, P), dtype=np.bool_)
     vs[0] = v
     xs[0] = 0.0
-    for i in range(P):
-        stuck[0, i] = D[n - 1, W + P + i] > 0.0 and v + D[n - 1, W + i] == 0.0
-    for j in range(periods * n):
-        k = j % n
-        vs[j + 1] = rec[0, j]
-        xs[j + 1] = xs[j] + rec[1, j]
+    for j in range(-1, periods * n):
+        k = j % n if j >= 0 else n - 1
+        vj = v if j < 0 else rec[0, j]
+        if j >= 0:
+            vs[j + 1] = vj
+            xs[j + 1] = xs[j] + rec[1, j]
         for i in range(P):
-            stuck[j + 1, i] = D[k, W + P + i] > 0.0 and rec[0, j] + D[k, W + i] == 0.0
+            o = _CW * i
+            stuck[j + 1, i] = D[k, o + _MP] + D[k, o + _MM] > 0.0 and vj + D[k, o + _W1] == 0.0
     return vs, xs, stuck, status
 
 
@@ -628,12 +773,12 @@ def monotone_attractor(v_start, v_lo, v_hi, v_tol, g_tol, width_tol, max_periods
 
 
 @njit(cache=True, error_model="numpy")
-def _scratch(merge, raw):
+def _scratch(raw):
     """Table, Stribeck scales and motion record for one gait at a time (reused across a batch)."""
     w = raw[3]
-    N = w.shape[1] // merge
+    N = w.shape[1]
     P = w.shape[2]
-    D = np.empty((N, table_width(P + 2 * raw[12].shape[2], P)))
+    D = np.empty((N, table_width(P, raw[12].shape[2])))
     return D, np.empty((N, P)), np.empty((4, N))
 
 
@@ -649,9 +794,9 @@ def monotone_attractor_batch(v_start, v_lo, v_hi, v_tol, g_tol, width_tol, max_p
     out = np.empty((G, 6))
     used = np.empty(G, dtype=np.int64)
     st = np.empty(G, dtype=np.int64)
-    D, sps, rec = _scratch(1, raw)
+    D, sps, rec = _scratch(raw)
     for g in range(G):
-        stri = fill_tables(g, 1, raw, D, sps)
+        stri = fill_tables(g, raw, D, sps)
         a, b, dxa, dxb, da, res, u, s = monotone_attractor(
             v_start[g],
             v_lo[g],
@@ -678,47 +823,6 @@ def monotone_attractor_batch(v_start, v_lo, v_hi, v_tol, g_tol, width_tol, max_p
         used[g] = u
         st[g] = s
     return out, used, st
-
-
-@njit(cache=True, error_model="numpy")
-def cycle_displacement_batch(v_start, step_tol, max_periods, merge, raw):
-    """Displacement over the (unique) cycle of each gait of ``raw`` by Newton from ``v_start`` (G,).
-
-    ``merge = 2``: on the half-resolution gaits (for the Richardson extrapolation, started
-    from the fine cycle). Stops once the Newton step is below ``step_tol`` (G,) and corrects
-    the displacement to first order with the propagated d displacement / dv (error
-    O(step^2); 0 when the cycle is reached exactly). Returns displacement (NaN where it
-    failed), periods used, status.
-    """
-    T, psu, psv, psn = raw[0], raw[9], raw[10], raw[11]
-    G = T.shape[0]
-    x_out = np.full(G, np.nan)
-    used = np.zeros(G, dtype=np.int64)
-    st = np.zeros(G, dtype=np.int64)
-    D, sps, rec = _scratch(merge, raw)
-    h = 0.0
-    for g in range(G):
-        v = v_start[g]
-        st[g] = STATUS_PERIODS
-        if not np.isfinite(v):
-            continue
-        stri = fill_tables(g, merge, raw, D, sps)
-        h = T[g] / D.shape[0]
-        while used[g] < max_periods:
-            vT, x, d, xd, s = _phi(v, h, D, stri, sps, psu[g], psv[g], psn[g], rec, used[g] > 0)
-            used[g] += 1
-            if s != STATUS_OK:
-                st[g] = s
-                break
-            step = (vT - v) / (1.0 - d) if d < 1.0 else vT - v
-            if abs(step) <= step_tol[g]:
-                x_out[g] = x + xd * step
-                st[g] = STATUS_OK
-                break
-            v += step
-            if not np.isfinite(v):
-                break
-    return x_out, used, st
 
 
 @njit(cache=True, error_model="numpy")

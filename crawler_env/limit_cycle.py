@@ -153,7 +153,6 @@ _MESSAGES = (
     "no attractor: the friction cannot hold the load (cond:Dcoer fails)",
 )
 _CERTIFIED, _EDGES, _UNFINISHED, _NO_ATTRACTOR = range(4)
-_RICHARDSON = "; Richardson-extrapolated"
 
 
 @dataclass(frozen=True)
@@ -248,7 +247,6 @@ def limit_cycles(
     from_rest: bool = True,
     resample: Resampler | None = None,
     strict: bool = True,
-    extrapolate: bool = True,
 ) -> LimitCycleBatch:
     """Limit cycles and verdicts of every gait of a batch (one compiled path for all).
 
@@ -262,11 +260,6 @@ def limit_cycles(
             borderline verdicts (built automatically when crawlers are given).
         strict: raise for a gait without attractor; else report it (``converged=False``,
             NaN velocities) and solve the others.
-        extrapolate: for gaits with dry friction, Richardson-extrapolate average
-            velocities from ``n_steps / 2`` and ``n_steps`` (stick-slip makes the solver
-            first order, with a regular error: measured 4.8e-4 -> 4.9e-5 relative at 256
-            steps on the default crawler; viscous gaits are second order and left alone).
-
     Raises:
         ValueError: if the friction cannot hold the load (no attractor).
     """
@@ -298,9 +291,6 @@ def limit_cycles(
         _monotone(r, idx, _subset(sampled, idx), tol, from_rest, resample)
     for g in np.flatnonzero(~r["monotone"] & valid):
         _store(r, int(g), _non_monotone(sampled.select([g]), float(lo[g]), float(hi[g]), float(scale[g]), tol))
-    # only stick-slip (dry friction) makes the scheme first order; viscous gaits are second order already
-    if extrapolate and sampled.n_steps % 2 == 0:
-        _richardson(r, sampled, sampled.dry & r["converged"], tol)
     batch = LimitCycleBatch(**r)
     if profile:
         special = {g: _with_profile(batch[g], sampled.select([g])) for g in range(G)}
@@ -323,63 +313,13 @@ def _pieces(sampled: SampledCrawler, idx: np.ndarray):
         yield slice(a, b), sampled.select(slice(int(idx[a]), int(idx[b - 1]) + 1) if contiguous else idx[a:b])
 
 
-def _richardson(r: dict, sampled: SampledCrawler, todo: np.ndarray, tol: Tolerances) -> None:
-    """Richardson step ``2 v(N) - v(N / 2)`` on the average velocities of a first-order scheme.
-
-    Unique monotone gaits (nearly all) get their coarse cycle by Newton from the fine one,
-    joining motions, in about one coarse period; the others are solved again at N / 2.
-    Verdicts re-checked at finer steps are left as they are.
-    """
-    todo = todo & (r["n_steps"] == sampled.n_steps)
-    easy = r["unique"] & r["monotone"]
-    fast = np.flatnonzero(todo & easy)
-    if fast.size:
-        step_tol = tol.width * sampled.velocity_scale[fast]
-        x = np.empty(fast.size)
-        used = np.empty(fast.size, dtype=np.int64)
-        st = np.empty(fast.size, dtype=np.int64)
-        for j, part in _pieces(sampled, fast):
-            x[j], used[j], st[j] = K.cycle_displacement_batch(r["alpha"][fast[j]], step_tol[j], int(tol.max_periods), 2, part.raw())
-        ok = st == K.STATUS_OK
-        g, vc = fast[ok], x[ok] / sampled.period[fast[ok]]
-        for name in ("average_velocity", "velocity_low", "velocity_high"):
-            r[name][g] = 2 * r[name][g] - vc
-        r["periods"][fast] += used
-        r["message"][g] = r["message"][g] + _RICHARDSON
-    slow = np.flatnonzero(todo & ~easy)
-    if slow.size:
-        coarse = limit_cycles(_subset(sampled, slow).coarsened(), sampled.n_steps // 2, tol, False, True, None, False, False)
-        current = LimitCycleBatch(**r)
-        for j, g in enumerate(slow):
-            fine, c = current[int(g)], coarse[j]
-            if c.converged and len(fine.cycles) == len(c.cycles):
-                _store(r, int(g), _extrapolated(fine, c))
-
-
-def _extrapolated(fine: LimitCycle, coarse: LimitCycle) -> LimitCycle:
-    cycles = tuple(
-        Cycle(f.v0, 2 * f.average_velocity - c.average_velocity, f.stability) for f, c in zip(fine.cycles, coarse.cycles)
-    )
-    return LimitCycle(
-        **{
-            **fine.__dict__,
-            "velocity_range": tuple(2 * f - c for f, c in zip(fine.velocity_range, coarse.velocity_range)),
-            "cycles": cycles,
-            "average_velocity": 2 * fine.average_velocity - coarse.average_velocity,
-            "periods": fine.periods + coarse.periods,
-            "message": fine.message + _RICHARDSON,
-        }
-    )
-
-
 def limit_cycle(
     crawler: DiscreteCrawler | ContinuousCrawler | SampledCrawler,
     n_steps: int = DEFAULT_STEPS,
     tol: Tolerances | None = None,
-    extrapolate: bool = True,
 ) -> LimitCycle:
     """The gait of one crawler: attractor, verdict, average velocity, cycles and profile."""
-    result = limit_cycles(crawler, n_steps, tol, profile=True, extrapolate=extrapolate)
+    result = limit_cycles(crawler, n_steps, tol, profile=True)
     if len(result) != 1:
         raise ValueError("limit_cycle takes one crawler; use limit_cycles for a batch")
     return result[0]

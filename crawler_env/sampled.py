@@ -114,7 +114,7 @@ class SampledCrawler:
     @cached_property
     def _tables(self) -> tuple:
         # built once per batch: the packed per-step tables of G (see ``_kernels.TABLE``)
-        h, D, stri, sps = K.build_tables(1, self.raw())
+        h, D, stri, sps = K.build_tables(self.raw())
         return h, D, stri, sps, self.psi_u, self.psi_v, self.psi_n
 
     def kernel_args(self) -> tuple:
@@ -124,32 +124,6 @@ class SampledCrawler:
     def gait(self, g: int) -> tuple:
         """Kernel arguments of gait g alone."""
         return tuple(a[g] for a in self.kernel_args())
-
-    def coarsened(self) -> SampledCrawler:
-        """The same gaits on N / 2 steps: pairs of steps merged (w exactly, coefficients averaged)."""
-        if self.n_steps % 2:
-            raise ValueError("coarsening needs an even number of steps")
-
-        def pair(a: np.ndarray) -> np.ndarray:
-            return np.ascontiguousarray(0.5 * (a[:, 0::2] + a[:, 1::2]))
-
-        merged = {f.name: getattr(self, f.name) for f in fields(self)}
-        for name in (
-            "load",
-            "w",
-            "mu_plus",
-            "mu_minus",
-            "c_plus",
-            "c_minus",
-            "psi_scale",
-            "ramp_wa",
-            "ramp_wb",
-            "ramp_mu_plus",
-            "ramp_mu_minus",
-        ):
-            merged[name] = pair(merged[name])
-        merged["z"] = np.ascontiguousarray(self.z[:, ::2])
-        return SampledCrawler(**merged)
 
     def select(self, index: np.ndarray | Sequence[int] | slice) -> SampledCrawler:
         """The gaits ``index`` (a slice gives views, no copy)."""

@@ -5,6 +5,7 @@ import pytest
 
 import crawler_env as ce
 from crawler_env import examples as ex
+from crawler_env.gaits import DiscreteGaitSpace
 
 REFERENCE_STEPS = 2**15
 
@@ -25,13 +26,16 @@ def test_order_of_convergence_on_stick_slip_crawler():
     assert order > 1.7
 
 
-def test_plain_scheme_is_first_order_and_richardson_helps():
-    crawler = ex.default_crawler()
-    ref = ce.limit_cycle(crawler, n_steps=REFERENCE_STEPS).average_velocity
-    plain = [abs(ce.limit_cycle(crawler, n_steps=n, extrapolate=False).average_velocity - ref) for n in (256, 512, 1024)]
-    assert np.log2(plain[0] / plain[1]) == pytest.approx(1.0, abs=0.15)
-    assert np.log2(plain[1] / plain[2]) == pytest.approx(1.0, abs=0.15)
-    assert abs(ce.limit_cycle(crawler).average_velocity - ref) < plain[0] / 5
+def test_random_gaits_second_order_and_within_1e_4_at_512_steps():
+    # stick-slip on fast two-harmonic gaits: zero-slip velocities that move with the shape inside a step
+    # keep the scheme second order (piecewise-constant slip offsets made it first order with an error
+    # that depended on where in a step each slip reversal fell)
+    space = DiscreteGaitSpace()
+    actions = np.random.default_rng(3).uniform(-1, 1, (6, space.dim))
+    ref = space.limit_cycles(actions, n_steps=2**14, from_rest=False).velocity_low
+    err = {n: np.abs(space.limit_cycles(actions, n_steps=n, from_rest=False).velocity_low - ref) / np.abs(ref) for n in (128, 512)}
+    assert np.median(np.log2(err[128] / err[512])) / 2 > 1.6
+    assert err[512].max() < 1e-4
 
 
 def test_order_two_on_ex_comp():

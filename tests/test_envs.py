@@ -113,11 +113,9 @@ def test_control_env_reward_converges_to_asymptotic_velocity():
     action = np.random.default_rng(2).uniform(-1, 1, env.action_space.shape)
     rewards = [env.step(action)[1] for _ in range(30)]
     raw = gym.make("crawler_env/DiscreteGait-v0").unwrapped.task
-    plain = raw.space.sample(action[None], None)
-    v_plain = crawler_env.limit_cycles(plain, extrapolate=False).velocity_low[0] / raw.space.velocity_unit
-    # per-period rewards use the plain scheme (no Richardson step across periods)
-    assert abs(rewards[0] - v_plain) > 1e-3 * abs(v_plain)
-    assert rewards[-1] == pytest.approx(v_plain, rel=1e-8)
+    v = crawler_env.limit_cycles(raw.space.sample(action[None], None)).velocity_low[0] / raw.space.velocity_unit
+    assert abs(rewards[0] - v) > 1e-3 * abs(v)  # the first period, from a random state, is not the cycle
+    assert rewards[-1] == pytest.approx(v, rel=1e-8)
 
 
 @pytest.mark.parametrize("env_id", ENV_IDS)

@@ -58,7 +58,7 @@ def test_simulate_positions_and_sticking():
     assert traj.stuck.any() and not traj.stuck.all()
     m = np.asarray(crawler.masses)
     np.testing.assert_allclose(traj.points @ m / m.sum(), traj.position, atol=1e-12)
-    lc = ce.limit_cycle(crawler, extrapolate=False)
+    lc = ce.limit_cycle(crawler)
     assert traj.average_velocities[-1] == pytest.approx(lc.average_velocity, rel=1e-9)
 
 
