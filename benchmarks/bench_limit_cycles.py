@@ -1,10 +1,11 @@
 """Limit cycles per second (with the uniqueness verdict) for random gaits of the default crawler.
 
-Baseline, measured in the same run: what a user would write instead, scipy's LSODA on
-tanh-smoothed friction, simulated period after period from rest until the period-average
-velocity changes by less than 1e-6 (relative).
+At ``--steps`` steps per period (512: every gait of the accuracy sample within 1e-4 of a
+2^14-step reference; the run measures and prints it). Baseline, measured in the same run:
+what a user would write instead, scipy's LSODA on tanh-smoothed friction, simulated period
+after period from rest until the period-average velocity changes by less than 1e-6 (relative).
 
-    python benchmarks/bench_limit_cycles.py [--gaits 1000] [--baseline-gaits 3]
+    python benchmarks/bench_limit_cycles.py [--gaits 2000] [--steps 512] [--accuracy-gaits 20] [--baseline-gaits 3]
 """
 
 from __future__ import annotations
@@ -58,27 +59,35 @@ def baseline_average_velocity(sampled, g: int, eps: float = 1e-4, max_periods: i
 
 def main() -> None:
     ap = argparse.ArgumentParser()
-    ap.add_argument("--gaits", type=int, default=1000)
+    ap.add_argument("--gaits", type=int, default=2000)
+    ap.add_argument("--steps", type=int, default=512)
+    ap.add_argument("--accuracy-gaits", type=int, default=20)
     ap.add_argument("--baseline-gaits", type=int, default=3)
     ap.add_argument("--seed", type=int, default=0)
     args = ap.parse_args()
     space = DiscreteGaitSpace()
     rng = np.random.default_rng(args.seed)
     actions = rng.uniform(-1, 1, (args.gaits, space.dim))
-    space.limit_cycles(actions[:4])  # compile (cached on disk after the first run)
+    n = args.steps
+    space.limit_cycles(actions[:4], n_steps=n)  # compile (cached on disk after the first run)
     t0 = time.perf_counter()
-    res = space.limit_cycles(actions, from_rest=False)
+    res = space.limit_cycles(actions, n_steps=n, from_rest=False)
     t1 = time.perf_counter()
     ours = args.gaits / (t1 - t0)
     print(
-        f"crawler_env (space.limit_cycles: decode, sample, solve {CHUNK} gaits at a time): {args.gaits} gaits in "
-        f"{t1 - t0:.3f} s: {ours:.0f} limit cycles/s with verdict; unique {res.unique.mean():.3f}, "
-        f"converged {res.converged.mean():.3f}, mean periods {res.periods.mean():.1f}"
+        f"crawler_env at {n} steps (space.limit_cycles: decode, sample, solve {CHUNK} gaits at a time): {args.gaits} "
+        f"gaits in {t1 - t0:.3f} s: {ours:.0f} limit cycles/s with verdict; unique {res.unique.mean():.3f}, "
+        f"converged {res.converged.mean():.3f}, mean Poincare-map evaluations {res.periods.mean():.1f}"
     )
+    m = args.accuracy_gaits
+    if m:
+        ref = space.limit_cycles(actions[:m], n_steps=2**14, from_rest=False).velocity_low
+        err = np.abs(res.velocity_low[:m] - ref) / np.abs(ref)
+        print(f"  accuracy vs 2^14 steps on the first {m} gaits: median {np.median(err):.1e}, max {err.max():.1e} (relative)")
     t2 = time.perf_counter()
-    sampled = space.sample(actions)
+    sampled = space.sample(actions, n_steps=n)
     t3 = time.perf_counter()
-    whole = ce.limit_cycles(sampled, from_rest=False)
+    whole = ce.limit_cycles(sampled, n, from_rest=False)
     t4 = time.perf_counter()
     assert np.array_equal(whole.velocity_low, res.velocity_low, equal_nan=True)
     print(

@@ -478,12 +478,25 @@ def _step(v, k, kp, h, D, P, R, c, a0, b0, a0c, b0c, max_events):
         g = A - b * v
         t_ev = h - s
         ev = -1
+        linear = b == 0.0 and beta == 0.0  # dry friction only: slips are linear in time
         for i in range(P):
             o = _CW * i
             if D[k, o + _BP] == 0.0:
                 continue
             sig = D[k, o + _SIG]
-            t = _next_root(v + D[k, o + _W0] + sig * s, g, beta, b, sig, t_ev, i == z1 or i == z2)
+            fc = v + D[k, o + _W0] + sig * s
+            if linear:
+                if i == z1 or i == z2:
+                    continue
+                rate = g + sig
+                fe = fc + rate * t_ev
+                if (fe > 0.0) == (fc > 0.0) and fe != 0.0:
+                    continue  # no sign change before the earliest event so far
+                t = -fc / rate
+                if 0.0 < t < t_ev:
+                    t_ev, ev = t, i
+                continue
+            t = _next_root(fc, g, beta, b, sig, t_ev, i == z1 or i == z2)
             if t < t_ev:
                 t_ev, ev = t, i
         for q in range(P, P + 2 * R):
