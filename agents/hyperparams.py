@@ -14,7 +14,7 @@ _OFF_POLICY: dict[str, Any] = dict(
     batch_size=128,
     gamma=0.0,
     train_freq=1,
-    gradient_steps=1,
+    gradient_steps=-1,  # one update per transition collected (16 per vector step)
     policy_kwargs=dict(net_arch=[64, 64]),
 )
 

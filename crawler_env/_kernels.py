@@ -376,9 +376,7 @@ def _step(v, k, kp, h, D, P, R, c, a0, b0, a0c, b0c, max_events):
         o = _CW * c
         jump = D[k, o + _W0] - D[kp, o + _W1]
         vc = -D[k, o + _W0]
-        if (jump if jump > 0.0 else -jump) <= h * D[k, _CW * P + 4 * R + 1] and _holds(
-            vc, 0.0, k, D, P, R, c, -1, 0, a0c, b0c
-        ):
+        if (jump if jump > 0.0 else -jump) <= h * D[k, _CW * P + 4 * R + 1] and _holds(vc, 0.0, k, D, P, R, c, -1, 0, a0c, b0c):
             stuck = c
             v = vc
             d = 0.0
@@ -628,9 +626,7 @@ def period_map_batch(gait, v0, h, D, stri, sps, psu, psv, psn):
     none = np.empty((4, 0))
     for j in range(m):
         g = gait[j]
-        vT[j], dx[j], dv[j], _, st[j] = _run(
-            v0[j], 1, h[g], D[g], stri[g], sps[g], psu[g], psv[g], psn[g], none, MODE_PLAIN
-        )
+        vT[j], dx[j], dv[j], _, st[j] = _run(v0[j], 1, h[g], D[g], stri[g], sps[g], psu[g], psv[g], psn[g], none, MODE_PLAIN)
     return vT, dx, dv, st
 
 

@@ -19,7 +19,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from .schedules import Constant, Schedule, ScheduleLike
+from .schedules import Affine, Constant, Schedule, ScheduleLike
 
 __all__ = [
     "FrictionLaw",
@@ -145,23 +145,10 @@ class FrictionLaw:
             raise ValueError(f"friction scale must be a non-negative finite number, got {factor!r}")
 
         def sc(s: Schedule) -> Schedule:
-            return Constant(s.value * factor) if isinstance(s, Constant) else _Scaled(s, factor)
+            return Constant(s.value * factor) if isinstance(s, Constant) else Affine(s, factor)
 
         psi = None if self.psi is None else StribeckTable(self.psi.u, tuple(np.asarray(self.psi.values) * factor))
         return FrictionLaw(sc(self.mu_plus), sc(self.mu_minus), sc(self.c_plus), sc(self.c_minus), psi, self.psi_scale)
-
-
-@dataclass(frozen=True)
-class _Scaled(Schedule):
-    base: Schedule
-    factor: float
-
-    @property
-    def period(self) -> float | None:  # type: ignore[override]
-        return self.base.period
-
-    def __call__(self, t: np.ndarray | float) -> np.ndarray:
-        return self.factor * self.base(t)
 
 
 def viscous(c: ScheduleLike) -> FrictionLaw:

@@ -26,11 +26,11 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from .friction import _Scaled, anisotropic_dry
+from .friction import anisotropic_dry
 from .limit_cycle import CHUNK, LimitCycleBatch, Tolerances, limit_cycles
 from .models import DEFAULT_STEPS, GRAVITY, DiscreteCrawler
 from .sampled import SampledCrawler, build_sampled
-from .schedules import PiecewiseLinear
+from .schedules import Affine, PiecewiseLinear
 
 __all__ = ["Context", "DiscreteGaitSpace", "DecodedGait"]
 
@@ -312,7 +312,7 @@ class DiscreteGaitSpace:
         laws = []
         for i in range(self.n_masses):
             grip = PiecewiseLinear(self.period, tm, tuple(gait.grips[0, :, i]))
-            laws.append(anisotropic_dry(_Scaled(grip, self.mu_forward * weight), _Scaled(grip, self.mu_backward * weight)))
+            laws.append(anisotropic_dry(Affine(grip, self.mu_forward * weight), Affine(grip, self.mu_backward * weight)))
         return DiscreteCrawler(
             masses=(self.mass * ctx.mass_scale,) * self.n_masses, friction=laws, period=self.period, links=links, slope=ctx.slope
         )

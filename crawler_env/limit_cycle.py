@@ -223,7 +223,9 @@ class LimitCycleBatch:
             raise ValueError("nothing to concatenate")
         offsets = np.cumsum([0] + [len(p) for p in parts])
         special = {int(o) + g: item for o, p in zip(offsets, parts) for g, item in p.special.items()}
-        arrays = {f.name: np.concatenate([getattr(p, f.name) for p in parts]) for f in fields(LimitCycleBatch) if f.name != "special"}
+        arrays = {
+            f.name: np.concatenate([getattr(p, f.name) for p in parts]) for f in fields(LimitCycleBatch) if f.name != "special"
+        }
         return LimitCycleBatch(**arrays, special=special)
 
 
@@ -344,7 +346,9 @@ def _run_monotone(sampled: SampledCrawler, lo, hi, scale, tol: Tolerances):
     return out, used, st
 
 
-def _monotone(r: dict, idx: np.ndarray, sampled: SampledCrawler, tol: Tolerances, from_rest: bool, resample: Resampler | None) -> None:
+def _monotone(
+    r: dict, idx: np.ndarray, sampled: SampledCrawler, tol: Tolerances, from_rest: bool, resample: Resampler | None
+) -> None:
     """Attractors of the monotone gaits ``idx`` (``sampled`` holds exactly those), into the arrays r."""
     lo, hi = r["v_minus"][idx], r["v_plus"][idx]
     scale = sampled.velocity_scale

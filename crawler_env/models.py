@@ -15,7 +15,7 @@ import numpy as np
 
 from .friction import FrictionLaw
 from .sampled import SampledCrawler, build_sampled
-from .schedules import Constant, Schedule, ScheduleLike, as_schedule
+from .schedules import Affine, Constant, Schedule, ScheduleLike, as_schedule
 
 __all__ = ["DiscreteCrawler", "ContinuousCrawler", "GRAVITY", "DEFAULT_STEPS"]
 
@@ -64,20 +64,7 @@ def _load_schedule(load: ScheduleLike, slope: float, mass: float, period: float)
     grav = -mass * GRAVITY * np.sin(slope)
     if isinstance(base, Constant):
         return Constant(base.value + grav)
-    return _Shifted(base, grav)
-
-
-@dataclass(frozen=True)
-class _Shifted(Schedule):
-    base: Schedule
-    shift: float
-
-    @property
-    def period(self) -> float | None:  # type: ignore[override]
-        return self.base.period
-
-    def __call__(self, t: np.ndarray | float) -> np.ndarray:
-        return self.base(t) + self.shift
+    return Affine(base, 1.0, grav)
 
 
 @dataclass(frozen=True)
@@ -192,20 +179,10 @@ class DiscreteCrawler:
 
     def mirrored(self) -> DiscreteCrawler:
         """The crawler seen in a mirror: positions and load change sign, friction laws mirror."""
-        pos = [_Negated(s) for s in _positions_as_schedules(self)]
-        return replace(self, links=None, positions=pos, friction=[f.mirrored() for f in self.friction], load=_Negated(self.load))
-
-
-@dataclass(frozen=True)
-class _Negated(Schedule):
-    base: Schedule
-
-    @property
-    def period(self) -> float | None:  # type: ignore[override]
-        return self.base.period
-
-    def __call__(self, t: np.ndarray | float) -> np.ndarray:
-        return -self.base(t)
+        pos = [Affine(s, -1.0) for s in _positions_as_schedules(self)]
+        return replace(
+            self, links=None, positions=pos, friction=[f.mirrored() for f in self.friction], load=Affine(self.load, -1.0)
+        )
 
 
 @dataclass(frozen=True)

@@ -156,6 +156,7 @@ class SampledCrawler:
             )
         return np.where(bad, np.nan, lo), np.where(bad, np.nan, hi)
 
+
 def build_sampled(
     period: np.ndarray,
     mass: np.ndarray,

@@ -19,6 +19,7 @@ __all__ = [
     "Fourier",
     "PiecewiseLinear",
     "FunctionSchedule",
+    "Affine",
     "triangle_wave",
     "trapezoid_wave",
     "as_schedule",
@@ -146,6 +147,26 @@ class PiecewiseLinear(Schedule):
         knots = np.concatenate([[self.times[-1] - self.period], self.times, [self.times[0] + self.period]])
         vals = np.concatenate([[self.values[-1]], self.values, [self.values[0]]])
         return np.interp(tt, knots, vals)
+
+
+@dataclass(frozen=True)
+class Affine(Schedule):
+    """``s(t) = scale * base(t) + offset``: a schedule scaled and shifted (same period as ``base``)."""
+
+    base: Schedule
+    scale: float = 1.0
+    offset: float = 0.0
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "scale", float(_finite("scale", self.scale)))
+        object.__setattr__(self, "offset", float(_finite("offset", self.offset)))
+
+    @property
+    def period(self) -> float | None:  # type: ignore[override]
+        return self.base.period
+
+    def __call__(self, t: np.ndarray | float) -> np.ndarray:
+        return self.scale * self.base(t) + self.offset
 
 
 def triangle_wave(period: float, low: float, high: float, rise: float = 0.5, phase: float = 0.0) -> PiecewiseLinear:
