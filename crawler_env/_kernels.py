@@ -1,21 +1,21 @@
 """Compiled kernels: exact integration of the sampled inclusion, Poincare map, fixed points.
 
-The sampled crawler (``sampled.py``) holds, on each of the N steps of a period, constant
-data: slip offsets ``w`` (the difference quotient of the shape), friction coefficients
-and load at mid-step. On one step ``G(v)`` is then piecewise linear and decreasing in
-``v`` (plus the Stribeck part, linearised at the start of the step), with breakpoints
-where a contact's slip vanishes. The flow on a step is therefore integrated *exactly*,
-event to event: between breakpoints ``v' = a - b v`` has a closed form, the time a
-breakpoint is reached is a logarithm, and at a breakpoint where ``G`` jumps across 0 the
-contact sticks (``v = -w_i`` exactly) for the rest of the step. No smoothing, no
-iteration, no tolerance. The derivatives of the Poincare map and of the displacement are
-propagated alongside (``exp(-b tau)`` on each segment, the saltation ratio at each
-crossing, 0 once a contact sticks).
+The sampled crawler (``sampled.py``) holds, on each of the N steps of a period, the
+friction coefficients and the load at mid-step and each contact's slip offset ``w_i`` as
+the difference quotient of the shape. Within a step the kernels take ``w_i`` linear in time
+(that mean, and a limited slope from the neighbouring steps: ``fill_tables``), so each
+contact's zero-slip velocity ``-w_i(t)`` moves with the shape. Between events ``G`` is then
+affine in ``v`` and ``t`` and the flow ``v' = A + beta t - b v`` has a closed form; an event
+is a slip reaching zero (a closed form for dry friction, a bracketed Newton iteration when
+viscous parts curve the flow); there the contact passes or, when ``G`` jumps across the
+rate ``-w_i'`` and the friction holds it, sticks exactly (``v = -w_i(t)``) until another
+zero-slip velocity crosses it or the friction bound reaches ``-w_i'``. No smoothing, no
+tolerance in the dynamics. The derivatives of the Poincare map and of the displacement are
+propagated alongside (``exp(-b tau)`` on each segment, the saltation ratio of the slip
+rates at each crossing, 0 once a contact sticks).
 
-``build_tables`` turns the data of each step into one row of a packed table (``TABLE``
-below): the sorted breakpoints of ``G`` and its coefficients ``(a_j, b_j)`` on every
-interval between them, per unit mass. The integrator then reads scalars from one
-contiguous row per step and never loops over contacts to evaluate ``G``.
+Each step's data are one row of a packed table (``TABLE``), built per gait into scratch
+inside the batch kernels; the hot loop reads scalars from it and creates no arrays.
 """
 
 from __future__ import annotations

@@ -109,7 +109,8 @@ class LimitCycle:
             cycle of a non-monotone law).
         derivative: ``Phi'(alpha)`` (0: reached in finite time; 1: neutral).
         bounds: dissipation bounds ``(v_-, v_+)`` the search started from, m/s.
-        periods: periods simulated to obtain this result.
+        periods: Poincare-map evaluations behind this result (after the first, an evaluation stops
+            where its motion meets the previous one, so most cost a few steps, not a period).
         residual: ``max |Phi(v) - v|`` at the reported fixed points, m/s.
         n_steps: steps per period of the verdict (finer when a borderline one was re-checked).
         monotone: whether the friction is monotone.
