@@ -10,9 +10,9 @@ is a slip reaching zero (a closed form for dry friction, a bracketed Newton iter
 viscous parts curve the flow); there the contact passes or, when ``G`` jumps across the
 rate ``-w_i'`` and the friction holds it, sticks exactly (``v = -w_i(t)``) until another
 zero-slip velocity crosses it or the friction bound reaches ``-w_i'``. No smoothing, no
-tolerance in the dynamics. The derivatives of the Poincare map and of the displacement are
-propagated alongside (``exp(-b tau)`` on each segment, the saltation ratio of the slip
-rates at each crossing, 0 once a contact sticks).
+tolerance in the dynamics. The derivative of the Poincare map is propagated alongside
+(``exp(-b tau)`` on each segment, the saltation ratio of the slip rates at each crossing,
+0 once a contact sticks).
 
 Each step's data are one row of a packed table (``TABLE``), built per gait into scratch
 inside the batch kernels; the hot loop reads scalars from it and creates no arrays.
@@ -359,12 +359,11 @@ def _step(v, k, kp, h, D, P, R, c, a0, b0, a0c, b0c, max_events):
     At an event the contact passes (saltation ratio of the slip rates), or sticks: then
     ``v = -w_c(t)`` until another breakpoint crosses it or (viscous laws) the friction can no
     longer hold it; a crossing contact may take the stick over.
-    Returns (v1, integral of v, dv1/dv, d integral/dv, stuck at the end, status).
+    Returns (v1, integral of v, dv1/dv, status).
     """
     s = 0.0
     x = 0.0
     d = 1.0
-    xd = 0.0
     stuck = -1
     z1 = -1
     s1 = 0
@@ -439,7 +438,7 @@ def _step(v, k, kp, h, D, P, R, c, a0, b0, a0c, b0c, max_events):
                             t_ev, ev = t, q
             x -= (w0c + sc * (s + 0.5 * t_ev)) * t_ev
             if ev == -1:
-                return -w1c, x, 0.0, xd, True, STATUS_OK
+                return -w1c, x, 0.0, STATUS_OK
             s += t_ev
             v = -(w0c + sc * s)
             z2 = -1
@@ -476,25 +475,12 @@ def _step(v, k, kp, h, D, P, R, c, a0, b0, a0c, b0c, max_events):
         g = A - b * v
         t_ev = h - s
         ev = -1
-        linear = b == 0.0 and beta == 0.0  # dry friction only: slips are linear in time
         for i in range(P):
             o = _CW * i
             if D[k, o + _BP] == 0.0:
                 continue
             sig = D[k, o + _SIG]
-            fc = v + D[k, o + _W0] + sig * s
-            if linear:
-                if i == z1 or i == z2:
-                    continue
-                rate = g + sig
-                fe = fc + rate * t_ev
-                if (fe > 0.0) == (fc > 0.0) and fe != 0.0:
-                    continue  # no sign change before the earliest event so far
-                t = -fc / rate
-                if 0.0 < t < t_ev:
-                    t_ev, ev = t, i
-                continue
-            t = _next_root(fc, g, beta, b, sig, t_ev, i == z1 or i == z2)
+            t = _next_root(v + D[k, o + _W0] + sig * s, g, beta, b, sig, t_ev, i == z1 or i == z2)
             if t < t_ev:
                 t_ev, ev = t, i
         for q in range(P, P + 2 * R):
@@ -505,9 +491,8 @@ def _step(v, k, kp, h, D, P, R, c, a0, b0, a0c, b0c, max_events):
                     t_ev, ev = t, q
         e, p1, p2, p3 = _flow_coefficients(b, t_ev)
         x += v * t_ev + g * p2 + beta * p3
-        xd += d * p1
         if ev == -1:
-            return v + g * p1 + beta * p2, x, d * e, xd, False, STATUS_OK
+            return v + g * p1 + beta * p2, x, d * e, STATUS_OK
         if ev < P:
             sig = D[k, _CW * ev + _SIG]
             rel = g * e + beta * p1 + sig  # slip rate on arrival
@@ -528,7 +513,7 @@ def _step(v, k, kp, h, D, P, R, c, a0, b0, a0c, b0c, max_events):
         z1 = ev
         if rel != 0.0 and after != 0.0:
             d *= after / rel  # saltation ratio: slip rates after and before the crossing
-    return v, x, d, xd, False, STATUS_EVENTS
+    return v, x, d, STATUS_EVENTS
 
 
 @njit(cache=True, error_model="numpy")
@@ -550,16 +535,16 @@ def _arrive(v, s, k, D, P, R, q, a0, b0):
 
 
 MODE_PLAIN = 0
-MODE_RECORD = 1  # keep every step's (v end, displacement, dv, d displacement) in rec
+MODE_RECORD = 1  # keep every step's (v end, displacement, dv1/dv) in rec
 MODE_JOIN = 2  # record, and stop once the state equals the recorded one at a step end
 
 
 @njit(cache=True, error_model="numpy")
 def _run(v, periods, h, D, stri, sps, psu, psv, psn, rec, mode):
-    """Integrate ``periods`` periods from v: (v end, displacement, dv/dv0, d displacement/dv0, status).
+    """Integrate ``periods`` periods from v: (v end, displacement, dv/dv0, status).
 
-    ``rec`` has shape (4, periods * N) (rows: v at each step end, the step's displacement,
-    its dv1/dv and d displacement/dv); size 0 in ``MODE_PLAIN``. In ``MODE_JOIN`` (one period)
+    ``rec`` has shape (3, periods * N) (rows: v at each step end, the step's displacement,
+    its dv1/dv); size 0 in ``MODE_PLAIN``. In ``MODE_JOIN`` (one period)
     the motion ends where it meets the recorded one at a step end: the state at a step end
     is only v, so from there on both are the same motion and the record supplies the rest
     exactly. Two motions meet when a contact sticks in both, so near a cycle reached in
@@ -571,7 +556,6 @@ def _run(v, periods, h, D, stri, sps, psu, psv, psn, rec, mode):
     max_events = 4 * (P + 2 * R) + 8
     x = 0.0
     d = 1.0
-    xd = 0.0
     for q in range(periods):
         for k in range(n):
             kp = k - 1 if k > 0 else n - 1
@@ -584,11 +568,10 @@ def _run(v, periods, h, D, stri, sps, psu, psv, psn, rec, mode):
                 a0, b0 = _psi_linear(v, k, D, sps, psu, psv, psn)
                 if c >= 0:
                     a0c, b0c = _psi_linear(-D[k, _CW * c + _W0], k, D, sps, psu, psv, psn)
-            v, dx, dk, dq, _, status = _step(v, k, kp, h, D, P, R, c, a0, b0, a0c, b0c, max_events)
+            v, dx, dk, status = _step(v, k, kp, h, D, P, R, c, a0, b0, a0c, b0c, max_events)
             if status != STATUS_OK:
-                return v, x, d, xd, status
+                return v, x, d, status
             x += dx
-            xd += d * dq
             d *= dk
             if mode == MODE_PLAIN:
                 continue
@@ -596,37 +579,28 @@ def _run(v, periods, h, D, stri, sps, psu, psv, psn, rec, mode):
             if mode == MODE_JOIN and v == rec[0, j]:
                 rec[1, j] = dx
                 rec[2, j] = dk
-                rec[3, j] = dq
                 for m in range(j + 1, n):
                     x += rec[1, m]
-                    xd += d * rec[3, m]
                     d *= rec[2, m]
-                return rec[0, n - 1], x, d, xd, STATUS_OK
+                return rec[0, n - 1], x, d, STATUS_OK
             rec[0, j] = v
             rec[1, j] = dx
             rec[2, j] = dk
-            rec[3, j] = dq
-    return v, x, d, xd, STATUS_OK
-
-
-@njit(cache=True, error_model="numpy")
-def period_map(v, h, D, stri, sps, psu, psv, psn):
-    """Poincare map of one gait: (v(T), xbar(T) - xbar(0), dv(T)/dv(0), d displacement / dv(0), status)."""
-    return _run(v, 1, h, D, stri, sps, psu, psv, psn, np.empty((4, 0)), MODE_PLAIN)
+    return v, x, d, STATUS_OK
 
 
 @njit(cache=True, error_model="numpy")
 def period_map_batch(gait, v0, h, D, stri, sps, psu, psv, psn):
-    """``period_map`` for pairs (gait[j], v0[j]); returns arrays v(T), displacement, derivative, status."""
+    """Poincare map for pairs (gait[j], v0[j]); returns arrays v(T), xbar(T) - xbar(0), dv(T)/dv(0), status."""
     m = v0.shape[0]
     vT = np.empty(m)
     dx = np.empty(m)
     dv = np.empty(m)
     st = np.zeros(m, dtype=np.int64)
-    none = np.empty((4, 0))
+    none = np.empty((3, 0))
     for j in range(m):
         g = gait[j]
-        vT[j], dx[j], dv[j], _, st[j] = _run(v0[j], 1, h[g], D[g], stri[g], sps[g], psu[g], psv[g], psn[g], none, MODE_PLAIN)
+        vT[j], dx[j], dv[j], st[j] = _run(v0[j], 1, h[g], D[g], stri[g], sps[g], psu[g], psv[g], psn[g], none, MODE_PLAIN)
     return vT, dx, dv, st
 
 
@@ -635,8 +609,8 @@ def trajectory(v, periods, h, D, stri, sps, psu, psv, psn):
     """Velocity and displacement at every step end over ``periods`` periods, and stuck contacts."""
     P, _ = _dims(D, sps)
     n = D.shape[0]
-    rec = np.empty((4, periods * n))
-    _, _, _, _, status = _run(v, periods, h, D, stri, sps, psu, psv, psn, rec, MODE_RECORD)
+    rec = np.empty((3, periods * n))
+    _, _, _, status = _run(v, periods, h, D, stri, sps, psu, psv, psn, rec, MODE_RECORD)
     vs = np.empty(periods * n + 1)
     xs = np.empty(periods * n + 1)
     stuck = np.zeros((periods * n + 1, P), dtype=np.bool_)
@@ -676,7 +650,7 @@ def _search_edge(lo, hi, want_low, g_tol, probe, max_periods, h, D, stri, sps, p
         if used >= max_periods:
             return 0.5 * (lo + hi), used, STATUS_PERIODS
         if newton:
-            vT, _, d, _, _ = _phi(out, h, D, stri, sps, psu, psv, psn, rec, True)
+            vT, _, d, _ = _phi(out, h, D, stri, sps, psu, psv, psn, rec, True)
             used += 1
             gv = vT - out
             cand = out + gv / (1.0 - d) if d < 1.0 else 0.5 * (lo + hi)
@@ -684,7 +658,7 @@ def _search_edge(lo, hi, want_low, g_tol, probe, max_periods, h, D, stri, sps, p
                 cand = 0.5 * (lo + hi)
         else:
             cand = 0.5 * (lo + hi)
-        vT, _, _, _, _ = _phi(cand, h, D, stri, sps, psu, psv, psn, rec, True)
+        vT, _, _, _ = _phi(cand, h, D, stri, sps, psu, psv, psn, rec, True)
         used += 1
         gc = vT - cand
         outside = gc > g_tol if want_low else gc < -g_tol
@@ -702,7 +676,7 @@ def _search_edge(lo, hi, want_low, g_tol, probe, max_periods, h, D, stri, sps, p
             # probe just beyond the proposal: closes the bracket when the proposal was exact
             pr = cand - probe if want_low else cand + probe
             if lo < pr < hi:
-                vT, _, _, _, _ = _phi(pr, h, D, stri, sps, psu, psv, psn, rec, True)
+                vT, _, _, _ = _phi(pr, h, D, stri, sps, psu, psv, psn, rec, True)
                 used += 1
                 gp = vT - pr
                 if (gp > g_tol) if want_low else (gp < -g_tol):
@@ -722,7 +696,7 @@ def monotone_attractor(v_start, v_lo, v_hi, v_tol, g_tol, width_tol, max_periods
     Safeguarded Newton from ``v_start`` finds one fixed point; two probes at
     ``+-width_tol / 2`` certify that the fixed-point interval is narrower than
     ``width_tol``, else both edges are searched. Every evaluation after the first joins
-    the previous motion where it can (``MODE_JOIN``). ``rec``: scratch, shape (4, N).
+    the previous motion where it can (``MODE_JOIN``). ``rec``: scratch, shape (3, N).
     Returns alpha, beta, displacement over the cycles from alpha and beta, Phi'(alpha),
     residual, periods (Poincare-map evaluations), status.
     """
@@ -735,7 +709,7 @@ def monotone_attractor(v_start, v_lo, v_hi, v_tol, g_tol, width_tol, max_periods
     d_root = 1.0
     res = np.inf
     while used < max_periods:
-        vT, dx, d, _, st = _phi(v, h, D, stri, sps, psu, psv, psn, rec, used > 0)
+        vT, dx, d, st = _phi(v, h, D, stri, sps, psu, psv, psn, rec, used > 0)
         used += 1
         if st != STATUS_OK:
             return np.nan, np.nan, np.nan, np.nan, np.nan, np.inf, used, st
@@ -754,8 +728,8 @@ def monotone_attractor(v_start, v_lo, v_hi, v_tol, g_tol, width_tol, max_periods
     if np.isnan(root):
         return np.nan, np.nan, np.nan, np.nan, np.nan, np.inf, used, STATUS_PERIODS
     eps = 0.5 * width_tol
-    vm, _, _, _, _ = _phi(root - eps, h, D, stri, sps, psu, psv, psn, rec, True)
-    vp, _, _, _, _ = _phi(root + eps, h, D, stri, sps, psu, psv, psn, rec, True)
+    vm, _, _, _ = _phi(root - eps, h, D, stri, sps, psu, psv, psn, rec, True)
+    vp, _, _, _ = _phi(root + eps, h, D, stri, sps, psu, psv, psn, rec, True)
     used += 2
     if vm - (root - eps) > g_tol and vp - (root + eps) < -g_tol:
         return root, root, dx_root, dx_root, d_root, res, used, STATUS_OK
@@ -773,8 +747,8 @@ def monotone_attractor(v_start, v_lo, v_hi, v_tol, g_tol, width_tol, max_periods
     else:
         beta, ub, sb = _search_edge(root + eps, hi, False, g_tol, probe, max_periods, h, D, stri, sps, psu, psv, psn, rec)
     used += ua + ub
-    va, dxa, da, _, _ = _phi(alpha, h, D, stri, sps, psu, psv, psn, rec, True)
-    vb, dxb, _, _, _ = _phi(beta, h, D, stri, sps, psu, psv, psn, rec, True)
+    va, dxa, da, _ = _phi(alpha, h, D, stri, sps, psu, psv, psn, rec, True)
+    vb, dxb, _, _ = _phi(beta, h, D, stri, sps, psu, psv, psn, rec, True)
     used += 2
     res = abs(va - alpha) if abs(va - alpha) > abs(vb - beta) else abs(vb - beta)
     status = sa if sa != STATUS_OK else sb
@@ -788,7 +762,7 @@ def _scratch(raw):
     N = w.shape[1]
     P = w.shape[2]
     D = np.empty((N, table_width(P, raw[12].shape[2])))
-    return D, np.empty((N, P)), np.empty((4, N))
+    return D, np.empty((N, P)), np.empty((3, N))
 
 
 @njit(cache=True, error_model="numpy")
