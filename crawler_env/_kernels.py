@@ -315,12 +315,19 @@ def _next_root(fc, g, beta, b, sig, tmax, on):
 
 
 @njit(cache=True, inline="always")
+def _ramp_cols(P, q):
+    """Columns of ramp end q (P + 2r: lower, P + 2r + 1: upper) and of its cell's mu^+ (mu^- follows)."""
+    o = _CW * P + 4 * ((q - P) // 2)
+    return o + (q - P) % 2, o + 2
+
+
+@njit(cache=True, inline="always")
 def _line(k, D, P, q):
     """Breakpoint q on step k as a zero-slip velocity -(w0 + sig t): (w0, sig, w at the step end)."""
     if q < P:
         o = _CW * q
         return D[k, o + _W0], D[k, o + _SIG], D[k, o + _W1]
-    end = -D[k, _CW * P + 4 * ((q - P) // 2) + (q - P) % 2]
+    end = -D[k, _ramp_cols(P, q)[0]]
     return end, 0.0, end
 
 
@@ -334,18 +341,22 @@ def _stuck_contact(v, kp, D, P):
     return -1
 
 
-@njit(cache=True, error_model="numpy")
-def _holds(v, s, k, D, P, R, c, j, sj, a0, b0):
-    """Whether breakpoint c can stick at (v, s): G jumps there and -w_c' in [G^+, G^-]
-    (breakpoint j, also at zero slip, on side sj)."""
+@njit(cache=True, inline="always")
+def _sticks(k, D, P, c, gp, gm, sig):
+    """Breakpoint c sticks: G jumps there (G^- > G^+; a contact needs dry friction) and -w_c' = -sig
+    lies in [G^+, G^-], the accelerations with c slipping forward and backward."""
     if c < P and D[k, _CW * c + _MP] + D[k, _CW * c + _MM] <= 0.0:
         return False
+    return gm > gp and gp <= -sig <= gm
+
+
+@njit(cache=True, error_model="numpy")
+def _holds(v, s, k, D, P, R, c, j, sj, a0, b0):
+    """Whether breakpoint c can stick at (v, s) (breakpoint j, also at zero slip, on side sj)."""
     Ap, _, bp = _coeffs(v, s, k, D, P, R, c, 1, j, sj, a0, b0)
     Am, _, bm = _coeffs(v, s, k, D, P, R, c, -1, j, sj, a0, b0)
-    gp = Ap - bp * v
-    gm = Am - bm * v
     _, sig, _ = _line(k, D, P, c)
-    return gm > gp and gp <= -sig <= gm
+    return _sticks(k, D, P, c, Ap - bp * v, Am - bm * v, sig)
 
 
 @njit(cache=True, error_model="numpy")
@@ -386,8 +397,8 @@ def _step(v, k, kp, h, D, P, R, c, a0, b0, a0c, b0c, max_events):
             if q < P:
                 hit = D[k, _CW * q + _BP] != 0.0 and v + D[k, _CW * q + _W0] == 0.0
             else:
-                o_r = _CW * P + 4 * ((q - P) // 2)
-                hit = D[k, o_r + 2] + D[k, o_r + 3] > 0.0 and v == D[k, o_r + (q - P) % 2]
+                end, mu = _ramp_cols(P, q)
+                hit = D[k, mu] + D[k, mu + 1] > 0.0 and v == D[k, end]
             if hit:
                 s1, _ = _arrive(v, 0.0, k, D, P, R, q, a0, b0)
                 if s1 == 0:
@@ -430,10 +441,9 @@ def _step(v, k, kp, h, D, P, R, c, a0, b0, a0c, b0c, max_events):
                 for q in range(P, P + 2 * R):
                     if q == z2:
                         continue
-                    o_r = _CW * P + 4 * ((q - P) // 2)
-                    end = D[k, o_r + (q - P) % 2]
-                    if D[k, o_r + 2] + D[k, o_r + 3] > 0.0:
-                        t = (v - end) / sc
+                    end, mu = _ramp_cols(P, q)
+                    if D[k, mu] + D[k, mu + 1] > 0.0:
+                        t = (v - D[k, end]) / sc
                         if 0.0 < t < t_ev:
                             t_ev, ev = t, q
             x -= (w0c + sc * (s + 0.5 * t_ev)) * t_ev
@@ -484,9 +494,9 @@ def _step(v, k, kp, h, D, P, R, c, a0, b0, a0c, b0c, max_events):
             if t < t_ev:
                 t_ev, ev = t, i
         for q in range(P, P + 2 * R):
-            o_r = _CW * P + 4 * ((q - P) // 2)
-            if D[k, o_r + 2] + D[k, o_r + 3] > 0.0:
-                t = _next_root(v - D[k, o_r + (q - P) % 2], g, beta, b, 0.0, t_ev, q == z1 or q == z2)
+            end, mu = _ramp_cols(P, q)
+            if D[k, mu] + D[k, mu + 1] > 0.0:
+                t = _next_root(v - D[k, end], g, beta, b, 0.0, t_ev, q == z1 or q == z2)
                 if t < t_ev:
                     t_ev, ev = t, q
         e, p1, p2, p3 = _flow_coefficients(b, t_ev)
@@ -502,7 +512,7 @@ def _step(v, k, kp, h, D, P, R, c, a0, b0, a0c, b0c, max_events):
             sig = 0.0
             rel = g * e + beta * p1
             s += t_ev
-            v = D[k, _CW * P + 4 * ((ev - P) // 2) + (ev - P) % 2]
+            v = D[k, _ramp_cols(P, ev)[0]]
         d *= e
         z2 = -1
         s1, after = _arrive(v, s, k, D, P, R, ev, a0, b0)
@@ -522,14 +532,14 @@ def _arrive(v, s, k, D, P, R, q, a0, b0):
     when it sticks (G jumps across -w_q' there and the friction holds it), and the slip rate after."""
     _, sig, _ = _line(k, D, P, q)
     Ap, _, bp = _coeffs(v, s, k, D, P, R, q, 1, -1, 0, a0, b0)
-    gp = Ap - bp * v + sig
-    if gp > 0.0:
-        return 1, gp
+    gp = Ap - bp * v
+    if gp + sig > 0.0:
+        return 1, gp + sig
     Am, _, bm = _coeffs(v, s, k, D, P, R, q, -1, -1, 0, a0, b0)
-    gm = Am - bm * v + sig
-    if gm < 0.0:
-        return -1, gm
-    if gm > gp and (q >= P or D[k, _CW * q + _MP] + D[k, _CW * q + _MM] > 0.0):
+    gm = Am - bm * v
+    if gm + sig < 0.0:
+        return -1, gm + sig
+    if _sticks(k, D, P, q, gp, gm, sig):
         return 0, 0.0
     return 1, 0.0  # G + sig = 0 on both sides: it moves with its breakpoint
 
