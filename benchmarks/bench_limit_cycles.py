@@ -20,8 +20,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 import crawler_env as ce
-from crawler_env.gaits import DiscreteGaitSpace
-from crawler_env.limit_cycle import CHUNK
+from crawler_env.gaits import CHUNK, DiscreteGaitSpace
 
 
 def baseline_average_velocity(sampled, g: int, eps: float = 1e-4, max_periods: int = 200) -> tuple[float, int]:

@@ -27,7 +27,7 @@ import numpy as np
 from numba import njit
 
 from .friction import anisotropic_dry
-from .limit_cycle import CHUNK, LimitCycleBatch, Tolerances, limit_cycles
+from .limit_cycle import LimitCycleBatch, Tolerances, limit_cycles
 from .models import DEFAULT_STEPS, GRAVITY, DiscreteCrawler
 from .sampled import SampledCrawler, build_sampled
 from .schedules import Affine, PiecewiseLinear
@@ -35,6 +35,9 @@ from .schedules import Affine, PiecewiseLinear
 __all__ = ["Context", "DiscreteGaitSpace", "DecodedGait"]
 
 _PEAK_POINTS = 512
+
+CHUNK = 128
+"""Gaits decoded, sampled and solved together by ``limit_cycles``: their arrays stay in cache."""
 
 
 @njit(cache=True)

@@ -42,9 +42,6 @@ Resampler = Callable[[int, int], SampledCrawler]
 BORDERLINE = 1e-2
 """Non-unique verdicts narrower than this (relative to the velocity scale) are re-checked finer."""
 
-CHUNK = 128
-"""Gaits solved per kernel call: their tables stay in cache and temporary memory stays bounded."""
-
 
 @dataclass(frozen=True)
 class Tolerances:
@@ -147,13 +144,10 @@ class LimitCycle:
         return self.beta - self.alpha
 
 
-_MESSAGES = (
-    "certified by probes at +-width/2",
-    "edges searched",
-    "search did not finish within max_periods",
-    "no attractor: the friction cannot hold the load (cond:Dcoer fails)",
-)
-_CERTIFIED, _EDGES, _UNFINISHED, _NO_ATTRACTOR = range(4)
+_CERTIFIED = "certified by probes at +-width/2"
+_EDGES = "edges searched"
+_UNFINISHED = "search did not finish within max_periods"
+_NO_ATTRACTOR = "no attractor: the friction cannot hold the load (cond:Dcoer fails)"
 
 
 @dataclass(frozen=True)
@@ -282,7 +276,7 @@ def limit_cycles(
         v_plus=hi,
         n_steps=np.full(G, sampled.n_steps, dtype=np.int64),
         monotone=sampled.monotone.copy(),
-        message=np.full(G, _MESSAGES[_NO_ATTRACTOR], dtype=object),
+        message=np.full(G, _NO_ATTRACTOR, dtype=object),
         special={},
     )
     valid = np.isfinite(lo) & np.isfinite(hi)
@@ -305,17 +299,6 @@ def _subset(sampled: SampledCrawler, idx: np.ndarray) -> SampledCrawler:
     return sampled if idx.size == sampled.n_gaits else sampled.select(idx)
 
 
-def _pieces(sampled: SampledCrawler, idx: np.ndarray):
-    """(positions in idx, the gaits idx[positions]) in chunks of ``CHUNK``; views when idx is a range."""
-    if idx.size <= CHUNK and idx.size == sampled.n_gaits:
-        yield slice(0, idx.size), sampled
-        return
-    contiguous = idx.size > 0 and idx[-1] - idx[0] == idx.size - 1
-    for a in range(0, idx.size, CHUNK):
-        b = min(a + CHUNK, idx.size)
-        yield slice(a, b), sampled.select(slice(int(idx[a]), int(idx[b - 1]) + 1) if contiguous else idx[a:b])
-
-
 def limit_cycle(
     crawler: DiscreteCrawler | ContinuousCrawler | SampledCrawler,
     n_steps: int = DEFAULT_STEPS,
@@ -329,22 +312,16 @@ def limit_cycle(
 
 
 def _run_monotone(sampled: SampledCrawler, lo, hi, scale, tol: Tolerances):
-    G = sampled.n_gaits
-    out = np.empty((G, 6))
-    used = np.empty(G, dtype=np.int64)
-    st = np.empty(G, dtype=np.int64)
-    for j, part in _pieces(sampled, np.arange(G)):
-        out[j], used[j], st[j] = K.monotone_attractor_batch(
-            np.zeros(part.n_gaits),  # from rest: one period usually lands on the cycle
-            np.ascontiguousarray(lo[j]),
-            np.ascontiguousarray(hi[j]),
-            tol.residual * scale[j],
-            tol.noise * scale[j],
-            tol.width * scale[j],
-            int(tol.max_periods),
-            part.raw(),
-        )
-    return out, used, st
+    return K.monotone_attractor_batch(
+        np.zeros(sampled.n_gaits),  # from rest: one period usually lands on the cycle
+        np.ascontiguousarray(lo),
+        np.ascontiguousarray(hi),
+        tol.residual * scale,
+        tol.noise * scale,
+        tol.width * scale,
+        int(tol.max_periods),
+        sampled.raw(),
+    )
 
 
 def _monotone(
@@ -355,7 +332,7 @@ def _monotone(
     scale = sampled.velocity_scale
     out, used, st = _run_monotone(sampled, lo, hi, scale, tol)
     n_steps = np.full(idx.size, sampled.n_steps)
-    messages = np.where(out[:, 0] == out[:, 1], _MESSAGES[_CERTIFIED], _MESSAGES[_EDGES]).astype(object)
+    messages = np.where(out[:, 0] == out[:, 1], _CERTIFIED, _EDGES).astype(object)
     width = out[:, 1] - out[:, 0]
     borderline = np.flatnonzero((st == K.STATUS_OK) & (width > tol.width * scale) & (width < BORDERLINE * scale))
     for j in borderline if resample is not None else ():
@@ -373,7 +350,7 @@ def _monotone(
     r["average_velocity"][idx] = r["velocity_low"][idx]
     r["derivative"][idx], r["residual"][idx], r["periods"][idx] = da, res, used
     r["converged"][idx], r["n_steps"][idx] = ok, n_steps
-    r["message"][idx] = np.where(ok, messages, _MESSAGES[_UNFINISHED])
+    r["message"][idx] = np.where(ok, messages, _UNFINISHED)
     if from_rest:
         for j in np.flatnonzero(ok & ~r["unique"][idx]):
             g = int(idx[j])
