@@ -899,8 +899,8 @@ def _bound(sign, h, M, W, B, mu, c, rmu, ps, psu, psv, psn):
 @njit(cache=True, error_model="numpy")
 def summarize(T, M, B, w, mup, mum, cp, cm, ps, psu, psv, psn, wa, wb, rmp, rmm):
     """Per gait: dissipation bounds (v_-, v_+; NaN where that side has none), the far mean forces (N, forward
-    and backward) behind them, the velocity scale
-    ``max |w|`` (floored at 1e-3 m/s), whether the friction is monotone and whether it has a dry part."""
+    and backward) behind them, the velocity scale ``max |w|`` (floored at 1e-3 m/s), and whether the
+    friction is monotone."""
     G, N, P = w.shape
     R = wa.shape[2]
     lo = np.empty(G)
@@ -908,20 +908,16 @@ def summarize(T, M, B, w, mup, mum, cp, cm, ps, psu, psv, psn, wa, wb, rmp, rmm)
     force = np.empty((G, 2))
     scale = np.empty(G)
     mono = np.empty(G, dtype=np.bool_)
-    dry = np.empty(G, dtype=np.bool_)
     for g in range(G):
         peak = 1e-3
-        has_dry = False
         # conditional expressions: numba's float max() defeats the optimiser here
         for k in range(N):
             for i in range(P):
                 x = abs(w[g, k, i])
                 peak = x if x > peak else peak
-                has_dry = has_dry or mup[g, k, i] + mum[g, k, i] > 0.0
             for r in range(R):
                 x = abs(wa[g, k, r]) if abs(wa[g, k, r]) > abs(wb[g, k, r]) else abs(wb[g, k, r])
                 peak = x if x > peak else peak
-                has_dry = has_dry or rmp[g, k, r] + rmm[g, k, r] > 0.0
         stribeck = False
         for i in range(P):
             if psn[g, i] > 0:
@@ -936,5 +932,4 @@ def summarize(T, M, B, w, mup, mum, cp, cm, ps, psu, psv, psn, wa, wb, rmp, rmm)
         force[g, 1] = fm * M[g] / T[g]
         scale[g] = peak
         mono[g] = not stribeck
-        dry[g] = has_dry
-    return lo, hi, force, scale, mono, dry
+    return lo, hi, force, scale, mono

@@ -77,11 +77,6 @@ class SampledCrawler:
         return self._summary[4]
 
     @property
-    def dry(self) -> np.ndarray:
-        """Per gait: some dry friction (point contacts or ramp cells), so contacts can stick."""
-        return self._summary[5]
-
-    @property
     def velocity_scale(self) -> np.ndarray:
         """max |w| over contacts, ramps and steps (m/s), floored at 1e-3 m/s: the scale of tolerances."""
         return self._summary[3]
@@ -125,9 +120,8 @@ class SampledCrawler:
         """Kernel arguments of gait g alone."""
         return tuple(a[g] for a in self.kernel_args())
 
-    def select(self, index: np.ndarray | Sequence[int] | slice) -> SampledCrawler:
-        """The gaits ``index`` (a slice gives views, no copy)."""
-        idx = index if isinstance(index, slice) else np.asarray(index)
+    def select(self, index: np.ndarray | Sequence[int]) -> SampledCrawler:
+        idx = np.asarray(index)
         return SampledCrawler(**{f.name: getattr(self, f.name)[idx] for f in fields(self)})
 
     def dissipation_bounds(self, strict: bool = True) -> tuple[np.ndarray, np.ndarray]:
@@ -142,7 +136,7 @@ class SampledCrawler:
         Raises:
             ValueError: if the friction can never hold the load (no attractor).
         """
-        lo, hi, force, _, _, _ = self._summary
+        lo, hi, force, _, _ = self._summary
         bad = np.isnan(lo) | np.isnan(hi)
         if strict and np.any(bad):
             g = int(np.argmax(bad))
