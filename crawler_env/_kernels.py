@@ -34,27 +34,44 @@ _INF = np.inf
 TABLE = """Columns of a table row (step k), for P point contacts and R ramp cells:
     [9i, 9i + 9)      contact i: w at the step start, its slope over the step, w at the step end,
                       w at mid-step (the difference quotient of the shape), then over M: mu^+, mu^-,
-                      c^+, c^-, and 1.0 where the law has a breakpoint at zero slip (dry, or c^+ != c^-)
+                      c^+, c^-, and 1.0 where the law has a breakpoint at zero slip (dry, or c^+ != c^-).
+                      Contacts tied on the step (equal slip offsets: a rigid group) are one contact:
+                      the first carries the summed friction, the others none
     [9P + 4r, +4)     ramp cell r: lowest and highest zero-slip velocity (-max(wa, wb), -min(wa, wb)),
                       then over M: mu^+, mu^-
-    9P + 4R           load / M
-    9P + 4R + 1       |load| plus every dry force, over M (the jump a stuck contact can follow, per s)
+    9P + 4R + _LOAD   load / M
+            + _GMAX   |load| plus every dry force, over M (the jump a stuck contact can follow, per s)
+            + _H      the step's length h, s
+            + _KINK   1.0 where the shape has a kink at the step's start (a stuck contact is not carried)
+            + _ATOL   round-off of accelerations on the step (stick tests decide within it), m/s^2
+            + _VTOL   round-off of velocities (a slip this small is zero; ties are decided within it), m/s
 """
 
 _CW = 9  # columns per contact
 _W0, _SIG, _W1, _WM, _MP, _MM, _CP, _CM, _BP = range(_CW)
+_LOAD, _GMAX, _H, _KINK, _ATOL, _VTOL = range(6)
+_GLOBAL = 6  # columns after the contacts and ramps
+
+ROUNDOFF = 1e-12
+"""Relative size of the round-off the stick and tie tests absorb (of the gait's velocity and force scales)."""
 
 
 @njit(cache=True)
 def table_width(n_contacts, n_ramps):
-    return _CW * n_contacts + 4 * n_ramps + 2
+    return _CW * n_contacts + 4 * n_ramps + _GLOBAL
 
 
 @njit(cache=True, inline="always")
 def _dims(D, sps):
     P = sps.shape[1]
-    R = (D.shape[1] - 2 - _CW * P) // 4
+    R = (D.shape[1] - _GLOBAL - _CW * P) // 4
     return P, R
+
+
+@njit(cache=True, inline="always")
+def _col(P, R, q):
+    """Column of global quantity q (``_LOAD`` ...) in a table row."""
+    return _CW * P + 4 * R + q
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -77,19 +94,97 @@ def _flow_coefficients(b, tau):
 
 
 @njit(cache=True, error_model="numpy")
-def _limited_slope(wp, w, wn, h):
-    """Slope of w over a step from its neighbours: monotonised-central limiter (0 at kinks and extrema),
-    so that a piecewise-linear shape keeps piecewise-constant slip offsets exactly."""
-    c = 0.5 * (wn - wp)
-    f = 2.0 * (wn - w)
-    b = 2.0 * (w - wp)
-    if c > 0.0 and f > 0.0 and b > 0.0:
-        m = c if c < f else f
-        return (m if m < b else b) / h
-    if c < 0.0 and f < 0.0 and b < 0.0:
-        m = c if c > f else f
-        return (m if m > b else b) / h
+def _limited_slope(wp, w, wn, hp, h, hn, back, ahead):
+    """Slope of w over a step of length h from its neighbours (lengths hp, hn): monotonised-central
+    limiter, 0 at extrema, so a piecewise-linear shape keeps piecewise-constant slip offsets exactly.
+    ``back``/``ahead``: whether the neighbour behind / ahead may be used (not across a kink of the
+    shape, where w jumps); with one of them, the one-sided difference; with none, 0."""
+    db = (w - wp) / (0.5 * (hp + h))
+    df = (wn - w) / (0.5 * (h + hn))
+    if back and ahead:
+        c = (wn - wp) / (0.5 * hp + h + 0.5 * hn)
+        if c > 0.0 and df > 0.0 and db > 0.0:
+            m = c if c < 2.0 * df else 2.0 * df
+            return m if m < 2.0 * db else 2.0 * db
+        if c < 0.0 and df < 0.0 and db < 0.0:
+            m = c if c > 2.0 * df else 2.0 * df
+            return m if m > 2.0 * db else 2.0 * db
+        return 0.0
+    if back:
+        return db
+    if ahead:
+        return df
     return 0.0
+
+
+@njit(cache=True, error_model="numpy")
+def _velocity_peak(g, raw):
+    """max |w| over contacts, ramp ends and steps of gait g, floored at 1e-3 m/s: its velocity scale."""
+    w, wa, wb = raw[3], raw[12], raw[13]
+    N, P = w.shape[1], w.shape[2]
+    R = wa.shape[2]
+    peak = 1e-3
+    # conditional expressions: numba's float max() defeats the optimiser here
+    for k in range(N):
+        for i in range(P):
+            x = abs(w[g, k, i])
+            peak = x if x > peak else peak
+        for r in range(R):
+            x = abs(wa[g, k, r]) if abs(wa[g, k, r]) > abs(wb[g, k, r]) else abs(wb[g, k, r])
+            peak = x if x > peak else peak
+    return peak
+
+
+@njit(cache=True, inline="always")
+def _tied(k, D, i, j, vtol):
+    oi = _CW * i
+    oj = _CW * j
+    return abs(D[k, oj + _W0] - D[k, oi + _W0]) <= vtol and abs(D[k, oj + _W1] - D[k, oi + _W1]) <= vtol
+
+
+@njit(cache=True, error_model="numpy")
+def _absorb(k, D, i, j):
+    """Contact j joins contact i on step k: i takes j's friction, j takes i's line and no friction."""
+    oi = _CW * i
+    oj = _CW * j
+    for q in (_MP, _MM, _CP, _CM):
+        D[k, oi + q] += D[k, oj + q]
+        D[k, oj + q] = 0.0
+    for q in (_W0, _SIG, _W1, _WM):
+        D[k, oj + q] = D[k, oi + q]
+    D[k, oj + _BP] = 0.0
+    D[k, oi + _BP] = 1.0 if (D[k, oi + _MP] + D[k, oi + _MM] > 0.0 or D[k, oi + _CP] != D[k, oi + _CM]) else 0.0
+
+
+@njit(cache=True, error_model="numpy")
+def _merge_ties(k, D, P, vtol, merged):
+    """Make contacts tied on step k (slip offsets equal within vtol at both ends of the step) one contact,
+    so that a rigid group slides and sticks as one. ``merged``: scratch, shape (P,). Few contacts: every
+    pair; many (bodies): neighbours in the order of their offsets."""
+    for i in range(P):
+        merged[i] = False
+    if P <= 16:
+        for i in range(P):
+            if merged[i]:
+                continue
+            for j in range(i + 1, P):
+                if not merged[j] and _tied(k, D, i, j, vtol):
+                    _absorb(k, D, i, j)
+                    merged[j] = True
+        return
+    w0 = np.empty(P)
+    for i in range(P):
+        w0[i] = D[k, _CW * i + _W0]
+    order = np.argsort(w0, kind="mergesort")
+    rep = order[0]
+    for m in range(1, P):
+        j = order[m]
+        if _tied(k, D, rep, j, vtol):
+            a, b = (rep, j) if rep < j else (j, rep)
+            _absorb(k, D, a, b)
+            rep = a
+        else:
+            rep = j
 
 
 @njit(cache=True, error_model="numpy")
@@ -100,28 +195,37 @@ def fill_tables(g, raw, D, sps):
 
     Within a step, contact i's slip offset is linear in time, ``w_k + sigma_k (t - t_mid)``
     (mean exactly the difference quotient ``w_k``, so a period still has zero net shape drift;
-    ``sigma_k`` from the neighbours, limited): the zero-slip velocities the integrator meets
-    move with the shape, which makes the scheme second order for smooth gaits.
+    ``sigma_k`` from the neighbours, limited, never across a kink of the shape): the zero-slip
+    velocities the integrator meets move with the shape, which makes the scheme second order
+    for smooth gaits and exact for piecewise-linear ones.
     """
-    T, M, load, w, mup, mum, cp, cm, ps, psu, psv, psn, wa, wb, rmp, rmm = raw
+    M, load, w, mup, mum, cp, cm, ps = raw[1], raw[2], raw[3], raw[4], raw[5], raw[6], raw[7], raw[8]
+    psn, wa, wb, rmp, rmm, hs, kink = raw[11], raw[12], raw[13], raw[14], raw[15], raw[16], raw[17]
     P = w.shape[2]
     R = wa.shape[2]
     N = w.shape[1]
-    h = T[g] / N
     inv = 1.0 / M[g]
     wm = w[g]
-    L = _CW * P + 4 * R
+    hg = hs[g]
+    peak = _velocity_peak(g, raw)
+    vtol = ROUNDOFF * peak
+    merged = np.empty(P, dtype=np.bool_)
     stri = False
     for k in range(N):
         kp = k - 1 if k > 0 else N - 1
         kn = k + 1 if k + 1 < N else 0
+        h = hg[k]
+        back = not kink[g, k]
+        ahead = not kink[g, kn]
         Bk = load[g, k]
         gmax = Bk if Bk > 0.0 else -Bk
+        visc = 0.0
+        slope_max = 0.0
         for i in range(P):
             o = _CW * i
             mp, mm, vp, vm = mup[g, k, i], mum[g, k, i], cp[g, k, i], cm[g, k, i]
             sc = ps[g, k, i]
-            sig = _limited_slope(wm[kp, i], wm[k, i], wm[kn, i], h)
+            sig = _limited_slope(wm[kp, i], wm[k, i], wm[kn, i], hg[kp], h, hg[kn], back, ahead)
             D[k, o + _W0] = wm[k, i] - 0.5 * h * sig
             D[k, o + _SIG] = sig
             D[k, o + _W1] = wm[k, i] + 0.5 * h * sig
@@ -132,8 +236,11 @@ def fill_tables(g, raw, D, sps):
             D[k, o + _CM] = vm * inv
             D[k, o + _BP] = 1.0 if (mp + mm > 0.0 or vp != vm) else 0.0
             gmax += mp + mm
+            visc += vp + vm
+            slope_max = abs(sig) if abs(sig) > slope_max else slope_max
             sps[k, i] = sc * inv if psn[g, i] > 0 else 0.0
             stri = stri or sps[k, i] != 0.0
+        _merge_ties(k, D, P, vtol, merged)
         for r in range(R):
             o = _CW * P + 4 * r
             xa, xb, rp, rm = wa[g, k, r], wb[g, k, r], rmp[g, k, r], rmm[g, k, r]
@@ -142,15 +249,18 @@ def fill_tables(g, raw, D, sps):
             D[k, o + 2] = rp * inv
             D[k, o + 3] = rm * inv
             gmax += rp + rm
-        D[k, L] = Bk * inv
-        D[k, L + 1] = gmax * inv
+        D[k, _col(P, R, _LOAD)] = Bk * inv
+        D[k, _col(P, R, _GMAX)] = gmax * inv
+        D[k, _col(P, R, _H)] = h
+        D[k, _col(P, R, _KINK)] = 1.0 if kink[g, k] else 0.0
+        D[k, _col(P, R, _ATOL)] = ROUNDOFF * (gmax * inv + visc * inv * 2.0 * peak + slope_max)
+        D[k, _col(P, R, _VTOL)] = vtol
     return stri
 
 
 @njit(cache=True, error_model="numpy")
 def build_tables(raw):
-    """Kernel arguments of every gait: (h (G,), tables (G, N, C), Stribeck flag (G,), scales (G, N, P))."""
-    T = raw[0]
+    """Kernel arguments of every gait: (tables (G, N, C), Stribeck flag (G,), scales (G, N, P))."""
     w = raw[3]
     G, N, P = w.shape
     R = raw[12].shape[2]
@@ -159,7 +269,7 @@ def build_tables(raw):
     stri = np.empty(G, dtype=np.bool_)
     for g in range(G):
         stri[g] = fill_tables(g, raw, D[g], sps[g])
-    return T / N, D, stri, sps
+    return D, stri, sps
 
 
 @njit(cache=True, error_model="numpy")
@@ -342,12 +452,14 @@ def _stuck_contact(v, kp, D, P):
 
 
 @njit(cache=True, inline="always")
-def _sticks(k, D, P, c, gp, gm, sig):
+def _sticks(k, D, P, R, c, gp, gm, sig):
     """Breakpoint c sticks: G jumps there (G^- > G^+; a contact needs dry friction) and -w_c' = -sig
-    lies in [G^+, G^-], the accelerations with c slipping forward and backward."""
+    lies in [G^+, G^-], the accelerations with c slipping forward and backward, within the step's
+    round-off (a cycle held with the friction exactly at its limit sticks whatever the last bit says)."""
     if c < P and D[k, _CW * c + _MP] + D[k, _CW * c + _MM] <= 0.0:
         return False
-    return gm > gp and gp <= -sig <= gm
+    atol = D[k, _col(P, R, _ATOL)]
+    return gm > gp and gp - atol <= -sig <= gm + atol
 
 
 @njit(cache=True, error_model="numpy")
@@ -356,12 +468,12 @@ def _holds(v, s, k, D, P, R, c, j, sj, a0, b0):
     Ap, _, bp = _coeffs(v, s, k, D, P, R, c, 1, j, sj, a0, b0)
     Am, _, bm = _coeffs(v, s, k, D, P, R, c, -1, j, sj, a0, b0)
     _, sig, _ = _line(k, D, P, c)
-    return _sticks(k, D, P, c, Ap - bp * v, Am - bm * v, sig)
+    return _sticks(k, D, P, R, c, Ap - bp * v, Am - bm * v, sig)
 
 
 @njit(cache=True, error_model="numpy")
-def _step(v, k, kp, h, D, P, R, c, a0, b0, a0c, b0c, max_events):
-    """One step of length h from velocity v (kp: the previous step, periodically).
+def _step(v, k, kp, D, P, R, c, a0, b0, a0c, b0c, max_events):
+    """One step (its length h is in the table) from velocity v (kp: the previous step, periodically).
 
     ``c``: the contact stuck at the end of step kp (or -1); ``a0 - b0 v``: the Stribeck part
     linearised at v, and ``a0c, b0c`` at the stuck contact's zero-slip velocity.
@@ -372,6 +484,8 @@ def _step(v, k, kp, h, D, P, R, c, a0, b0, a0c, b0c, max_events):
     longer hold it; a crossing contact may take the stick over.
     Returns (v1, integral of v, dv1/dv, status).
     """
+    h = D[k, _col(P, R, _H)]
+    vtol = D[k, _col(P, R, _VTOL)]
     s = 0.0
     x = 0.0
     d = 1.0
@@ -381,12 +495,14 @@ def _step(v, k, kp, h, D, P, R, c, a0, b0, a0c, b0c, max_events):
     z2 = -1
     s2 = 0
     if c >= 0:
-        # carried across the node when the jump of w there is one a stuck contact can follow
-        # (|dw| <= h G_max: smooth shapes; not ex:dry's kinks) and the friction holds it
+        # carried across the node when the jump of w there is one a stuck contact can follow (|dw| <= h G_max:
+        # the reconstruction of a smooth shape; not a kink of the shape, where the contact must slip) and the
+        # friction holds it
         o = _CW * c
         jump = D[k, o + _W0] - D[kp, o + _W1]
         vc = -D[k, o + _W0]
-        if (jump if jump > 0.0 else -jump) <= h * D[k, _CW * P + 4 * R + 1] and _holds(vc, 0.0, k, D, P, R, c, -1, 0, a0c, b0c):
+        small = (jump if jump > 0.0 else -jump) <= h * D[k, _col(P, R, _GMAX)] and D[k, _col(P, R, _KINK)] == 0.0
+        if small and _holds(vc, 0.0, k, D, P, R, c, -1, 0, a0c, b0c):
             stuck = c
             v = vc
             d = 0.0
@@ -394,12 +510,16 @@ def _step(v, k, kp, h, D, P, R, c, a0, b0, a0c, b0c, max_events):
     if stuck < 0:
         # a step may start exactly at a zero-slip velocity (where the last one stuck): decide there
         for q in range(P + 2 * R):
+            # within round-off of its zero-slip velocity counts as on it (then exactly on it)
             if q < P:
-                hit = D[k, _CW * q + _BP] != 0.0 and v + D[k, _CW * q + _W0] == 0.0
+                zero = -D[k, _CW * q + _W0]
+                hit = D[k, _CW * q + _BP] != 0.0 and abs(v - zero) <= vtol
             else:
                 end, mu = _ramp_cols(P, q)
-                hit = D[k, mu] + D[k, mu + 1] > 0.0 and v == D[k, end]
+                zero = D[k, end]
+                hit = D[k, mu] + D[k, mu + 1] > 0.0 and abs(v - zero) <= vtol
             if hit:
+                v = zero
                 s1, _ = _arrive(v, 0.0, k, D, P, R, q, a0, b0)
                 if s1 == 0:
                     stuck = q
@@ -533,14 +653,14 @@ def _arrive(v, s, k, D, P, R, q, a0, b0):
     _, sig, _ = _line(k, D, P, q)
     Ap, _, bp = _coeffs(v, s, k, D, P, R, q, 1, -1, 0, a0, b0)
     gp = Ap - bp * v
-    if gp + sig > 0.0:
-        return 1, gp + sig
     Am, _, bm = _coeffs(v, s, k, D, P, R, q, -1, -1, 0, a0, b0)
     gm = Am - bm * v
+    if _sticks(k, D, P, R, q, gp, gm, sig):
+        return 0, 0.0
+    if gp + sig > 0.0:
+        return 1, gp + sig
     if gm + sig < 0.0:
         return -1, gm + sig
-    if _sticks(k, D, P, q, gp, gm, sig):
-        return 0, 0.0
     return 1, 0.0  # G + sig = 0 on both sides: it moves with its breakpoint
 
 
@@ -550,7 +670,7 @@ MODE_JOIN = 2  # record, and stop once the state equals the recorded one at a st
 
 
 @njit(cache=True, error_model="numpy")
-def _run(v, periods, h, D, stri, sps, psu, psv, psn, rec, mode):
+def _run(v, periods, D, stri, sps, psu, psv, psn, rec, mode):
     """Integrate ``periods`` periods from v: (v end, displacement, dv/dv0, status).
 
     ``rec`` has shape (3, periods * N) (rows: v at each step end, the step's displacement,
@@ -578,7 +698,7 @@ def _run(v, periods, h, D, stri, sps, psu, psv, psn, rec, mode):
                 a0, b0 = _psi_linear(v, k, D, sps, psu, psv, psn)
                 if c >= 0:
                     a0c, b0c = _psi_linear(-D[k, _CW * c + _W0], k, D, sps, psu, psv, psn)
-            v, dx, dk, status = _step(v, k, kp, h, D, P, R, c, a0, b0, a0c, b0c, max_events)
+            v, dx, dk, status = _step(v, k, kp, D, P, R, c, a0, b0, a0c, b0c, max_events)
             if status != STATUS_OK:
                 return v, x, d, status
             x += dx
@@ -600,7 +720,7 @@ def _run(v, periods, h, D, stri, sps, psu, psv, psn, rec, mode):
 
 
 @njit(cache=True, error_model="numpy")
-def period_map_batch(gait, v0, h, D, stri, sps, psu, psv, psn):
+def period_map_batch(gait, v0, D, stri, sps, psu, psv, psn):
     """Poincare map for pairs (gait[j], v0[j]); returns arrays v(T), xbar(T) - xbar(0), dv(T)/dv(0), status."""
     m = v0.shape[0]
     vT = np.empty(m)
@@ -610,17 +730,17 @@ def period_map_batch(gait, v0, h, D, stri, sps, psu, psv, psn):
     none = np.empty((3, 0))
     for j in range(m):
         g = gait[j]
-        vT[j], dx[j], dv[j], st[j] = _run(v0[j], 1, h[g], D[g], stri[g], sps[g], psu[g], psv[g], psn[g], none, MODE_PLAIN)
+        vT[j], dx[j], dv[j], st[j] = _run(v0[j], 1, D[g], stri[g], sps[g], psu[g], psv[g], psn[g], none, MODE_PLAIN)
     return vT, dx, dv, st
 
 
 @njit(cache=True, error_model="numpy")
-def trajectory(v, periods, h, D, stri, sps, psu, psv, psn):
+def trajectory(v, periods, D, stri, sps, psu, psv, psn):
     """Velocity and displacement at every step end over ``periods`` periods, and stuck contacts."""
     P, _ = _dims(D, sps)
     n = D.shape[0]
     rec = np.empty((3, periods * n))
-    _, _, _, status = _run(v, periods, h, D, stri, sps, psu, psv, psn, rec, MODE_RECORD)
+    _, _, _, status = _run(v, periods, D, stri, sps, psu, psv, psn, rec, MODE_RECORD)
     vs = np.empty(periods * n + 1)
     xs = np.empty(periods * n + 1)
     stuck = np.zeros((periods * n + 1, P), dtype=np.bool_)
@@ -632,20 +752,23 @@ def trajectory(v, periods, h, D, stri, sps, psu, psv, psn):
         if j >= 0:
             vs[j + 1] = vj
             xs[j + 1] = xs[j] + rec[1, j]
+        held = False  # a contact at zero slip with dry friction (tied contacts share its line)
         for i in range(P):
             o = _CW * i
-            stuck[j + 1, i] = D[k, o + _MP] + D[k, o + _MM] > 0.0 and vj + D[k, o + _W1] == 0.0
+            held = held or (D[k, o + _MP] + D[k, o + _MM] > 0.0 and vj + D[k, o + _W1] == 0.0)
+        for i in range(P):
+            stuck[j + 1, i] = held and vj + D[k, _CW * i + _W1] == 0.0
     return vs, xs, stuck, status
 
 
 @njit(cache=True, error_model="numpy")
-def _phi(v, h, D, stri, sps, psu, psv, psn, rec, joined):
+def _phi(v, D, stri, sps, psu, psv, psn, rec, joined):
     """Poincare map inside a search: joins the previous evaluation's motion (``rec``) when it can."""
-    return _run(v, 1, h, D, stri, sps, psu, psv, psn, rec, MODE_JOIN if joined else MODE_RECORD)
+    return _run(v, 1, D, stri, sps, psu, psv, psn, rec, MODE_JOIN if joined else MODE_RECORD)
 
 
 @njit(cache=True, error_model="numpy")
-def _search_edge(lo, hi, want_low, g_tol, probe, max_periods, h, D, stri, sps, psu, psv, psn, rec):
+def _search_edge(lo, hi, want_low, g_tol, probe, max_periods, D, stri, sps, psu, psv, psn, rec):
     """Edge of the fixed-point interval of a non-increasing g = Phi - id inside [lo, hi].
 
     ``want_low``: find alpha = inf{g <= g_tol} with g(lo) > g_tol; else beta = sup{g >= -g_tol}
@@ -660,7 +783,7 @@ def _search_edge(lo, hi, want_low, g_tol, probe, max_periods, h, D, stri, sps, p
         if used >= max_periods:
             return 0.5 * (lo + hi), used, STATUS_PERIODS
         if newton:
-            vT, _, d, _ = _phi(out, h, D, stri, sps, psu, psv, psn, rec, True)
+            vT, _, d, _ = _phi(out, D, stri, sps, psu, psv, psn, rec, True)
             used += 1
             gv = vT - out
             cand = out + gv / (1.0 - d) if d < 1.0 else 0.5 * (lo + hi)
@@ -668,7 +791,7 @@ def _search_edge(lo, hi, want_low, g_tol, probe, max_periods, h, D, stri, sps, p
                 cand = 0.5 * (lo + hi)
         else:
             cand = 0.5 * (lo + hi)
-        vT, _, _, _ = _phi(cand, h, D, stri, sps, psu, psv, psn, rec, True)
+        vT, _, _, _ = _phi(cand, D, stri, sps, psu, psv, psn, rec, True)
         used += 1
         gc = vT - cand
         outside = gc > g_tol if want_low else gc < -g_tol
@@ -686,7 +809,7 @@ def _search_edge(lo, hi, want_low, g_tol, probe, max_periods, h, D, stri, sps, p
             # probe just beyond the proposal: closes the bracket when the proposal was exact
             pr = cand - probe if want_low else cand + probe
             if lo < pr < hi:
-                vT, _, _, _ = _phi(pr, h, D, stri, sps, psu, psv, psn, rec, True)
+                vT, _, _, _ = _phi(pr, D, stri, sps, psu, psv, psn, rec, True)
                 used += 1
                 gp = vT - pr
                 if (gp > g_tol) if want_low else (gp < -g_tol):
@@ -700,7 +823,7 @@ def _search_edge(lo, hi, want_low, g_tol, probe, max_periods, h, D, stri, sps, p
 
 
 @njit(cache=True, error_model="numpy")
-def monotone_attractor(v_start, v_lo, v_hi, v_tol, g_tol, width_tol, max_periods, h, D, stri, sps, psu, psv, psn, rec):
+def monotone_attractor(v_start, v_lo, v_hi, v_tol, g_tol, width_tol, max_periods, D, stri, sps, psu, psv, psn, rec):
     """Attractor [alpha, beta] of a gait with monotone friction (g = Phi - id non-increasing).
 
     Safeguarded Newton from ``v_start`` finds one fixed point; two probes at
@@ -719,7 +842,7 @@ def monotone_attractor(v_start, v_lo, v_hi, v_tol, g_tol, width_tol, max_periods
     d_root = 1.0
     res = np.inf
     while used < max_periods:
-        vT, dx, d, st = _phi(v, h, D, stri, sps, psu, psv, psn, rec, used > 0)
+        vT, dx, d, st = _phi(v, D, stri, sps, psu, psv, psn, rec, used > 0)
         used += 1
         if st != STATUS_OK:
             return np.nan, np.nan, np.nan, np.nan, np.nan, np.inf, used, st
@@ -738,8 +861,8 @@ def monotone_attractor(v_start, v_lo, v_hi, v_tol, g_tol, width_tol, max_periods
     if np.isnan(root):
         return np.nan, np.nan, np.nan, np.nan, np.nan, np.inf, used, STATUS_PERIODS
     eps = 0.5 * width_tol
-    vm, _, _, _ = _phi(root - eps, h, D, stri, sps, psu, psv, psn, rec, True)
-    vp, _, _, _ = _phi(root + eps, h, D, stri, sps, psu, psv, psn, rec, True)
+    vm, _, _, _ = _phi(root - eps, D, stri, sps, psu, psv, psn, rec, True)
+    vp, _, _, _ = _phi(root + eps, D, stri, sps, psu, psv, psn, rec, True)
     used += 2
     if vm - (root - eps) > g_tol and vp - (root + eps) < -g_tol:
         return root, root, dx_root, dx_root, d_root, res, used, STATUS_OK
@@ -749,16 +872,16 @@ def monotone_attractor(v_start, v_lo, v_hi, v_tol, g_tol, width_tol, max_periods
         ua = 0
         sa = STATUS_OK
     else:
-        alpha, ua, sa = _search_edge(lo, root - eps, True, g_tol, probe, max_periods, h, D, stri, sps, psu, psv, psn, rec)
+        alpha, ua, sa = _search_edge(lo, root - eps, True, g_tol, probe, max_periods, D, stri, sps, psu, psv, psn, rec)
     if vp - (root + eps) < -g_tol:
         beta = root
         ub = 0
         sb = STATUS_OK
     else:
-        beta, ub, sb = _search_edge(root + eps, hi, False, g_tol, probe, max_periods, h, D, stri, sps, psu, psv, psn, rec)
+        beta, ub, sb = _search_edge(root + eps, hi, False, g_tol, probe, max_periods, D, stri, sps, psu, psv, psn, rec)
     used += ua + ub
-    va, dxa, da, _ = _phi(alpha, h, D, stri, sps, psu, psv, psn, rec, True)
-    vb, dxb, _, _ = _phi(beta, h, D, stri, sps, psu, psv, psn, rec, True)
+    va, dxa, da, _ = _phi(alpha, D, stri, sps, psu, psv, psn, rec, True)
+    vb, dxb, _, _ = _phi(beta, D, stri, sps, psu, psv, psn, rec, True)
     used += 2
     res = abs(va - alpha) if abs(va - alpha) > abs(vb - beta) else abs(vb - beta)
     status = sa if sa != STATUS_OK else sb
@@ -798,7 +921,6 @@ def monotone_attractor_batch(v_start, v_lo, v_hi, v_tol, g_tol, width_tol, max_p
             g_tol[g],
             width_tol[g],
             max_periods,
-            T[g] / D.shape[0],
             D,
             stri,
             sps,
@@ -834,7 +956,7 @@ def _psi_sup(sign, far, uu, vv, n):
 
 
 @njit(cache=True, error_model="numpy")
-def _bound(sign, h, M, W, B, mu, c, rmu, ps, psu, psv, psn):
+def _bound(sign, hs, M, W, B, mu, c, rmu, ps, psu, psv, psn):
     """Bound v_+ (sign=+1) or -v_- (sign=-1) of one gait from cond:Dcoer; and the far mean force (N).
 
     For v >= R every contact slides forward and the friction beats the load over a period:
@@ -872,12 +994,12 @@ def _bound(sign, h, M, W, B, mu, c, rmu, ps, psu, psv, psn):
             bk -= rmu[k, q]
         base[k] = bk
         c_k[k] = ck
-        c_sum += ck
-        far_sum += bk + sf
-        near_sum += bk + sn
-    C = h * c_sum / M
-    A_far = h * far_sum / M
-    A_near = h * near_sum / M
+        c_sum += hs[k] * ck
+        far_sum += hs[k] * (bk + sf)
+        near_sum += hs[k] * (bk + sn)
+    C = c_sum / M
+    A_far = far_sum / M
+    A_near = near_sum / M
     if C <= 0.0 and A_far >= 0.0:
         return np.nan, A_far
     use_near = A_near < 0.0
@@ -891,41 +1013,33 @@ def _bound(sign, h, M, W, B, mu, c, rmu, ps, psu, psv, psn):
         e = base[k] - c_k[k] * r
         for i in range(P):
             e += ps[k, i] * psi[i]
-        ell += abs(e)
-    ell *= h / M
+        ell += hs[k] * abs(e)
+    ell /= M
     return W + r + ell, A_far
 
 
 @njit(cache=True, error_model="numpy")
-def summarize(T, M, B, w, mup, mum, cp, cm, ps, psu, psv, psn, wa, wb, rmp, rmm):
+def summarize(raw):
     """Per gait: dissipation bounds (v_-, v_+; NaN where that side has none), the far mean forces (N, forward
     and backward) behind them, the velocity scale ``max |w|`` (floored at 1e-3 m/s), and whether the
     friction is monotone."""
+    T, M, B, w, mup, mum, cp, cm, ps, psu, psv, psn = raw[:12]
+    rmp, rmm, hs = raw[14], raw[15], raw[16]
     G, N, P = w.shape
-    R = wa.shape[2]
     lo = np.empty(G)
     hi = np.empty(G)
     force = np.empty((G, 2))
     scale = np.empty(G)
     mono = np.empty(G, dtype=np.bool_)
     for g in range(G):
-        peak = 1e-3
-        # conditional expressions: numba's float max() defeats the optimiser here
-        for k in range(N):
-            for i in range(P):
-                x = abs(w[g, k, i])
-                peak = x if x > peak else peak
-            for r in range(R):
-                x = abs(wa[g, k, r]) if abs(wa[g, k, r]) > abs(wb[g, k, r]) else abs(wb[g, k, r])
-                peak = x if x > peak else peak
+        peak = _velocity_peak(g, raw)
         stribeck = False
         for i in range(P):
             if psn[g, i] > 0:
                 for k in range(N):
                     stribeck = stribeck or ps[g, k, i] != 0.0
-        h = T[g] / N
-        up, fp = _bound(1, h, M[g], peak, B[g], mup[g], cp[g], rmp[g], ps[g], psu[g], psv[g], psn[g])
-        down, fm = _bound(-1, h, M[g], peak, B[g], mum[g], cm[g], rmm[g], ps[g], psu[g], psv[g], psn[g])
+        up, fp = _bound(1, hs[g], M[g], peak, B[g], mup[g], cp[g], rmp[g], ps[g], psu[g], psv[g], psn[g])
+        down, fm = _bound(-1, hs[g], M[g], peak, B[g], mum[g], cm[g], rmm[g], ps[g], psu[g], psv[g], psn[g])
         hi[g] = up
         lo[g] = -down
         force[g, 0] = fp * M[g] / T[g]

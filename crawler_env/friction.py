@@ -19,7 +19,8 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from .schedules import Affine, Constant, Schedule, ScheduleLike
+from . import validation as check
+from .schedules import Affine, Constant, Schedule, ScheduleLike, minimum_over
 
 __all__ = [
     "FrictionLaw",
@@ -33,9 +34,6 @@ __all__ = [
     "frictionless",
 ]
 
-_CHECK_POINTS = 1025
-
-
 def _coefficient(name: str, value: ScheduleLike) -> Schedule:
     if isinstance(value, Schedule):
         sched = value
@@ -47,8 +45,8 @@ def _coefficient(name: str, value: ScheduleLike) -> Schedule:
         except (TypeError, ValueError):
             raise ValueError(f"{name} must be a finite number or a Schedule, got {value!r}") from None
     period = sched.period or 1.0
-    low = float(np.min(sched(np.linspace(0.0, period, _CHECK_POINTS))))
-    if low < 0:
+    low = minimum_over(sched, period)
+    if low < -1e-12 * max(1.0, abs(float(sched(np.zeros(1))[0]))):
         raise ValueError(f"friction coefficient {name} must be non-negative, its minimum is {low:g}")
     return sched
 
@@ -68,8 +66,10 @@ class StribeckTable:
     values: tuple[float, ...]
 
     def __post_init__(self) -> None:
-        u = np.asarray(self.u, dtype=float).ravel()
-        val = np.asarray(self.values, dtype=float).ravel()
+        u = check.finite_array("Stribeck table knots", self.u)
+        val = check.finite_array("Stribeck table values", self.values)
+        if u.ndim != 1 or val.ndim != 1:
+            raise ValueError(f"a Stribeck table takes 1-dimensional knots and values, got shapes {u.shape} and {val.shape}")
         if u.size < 2 or u.size != val.size:
             raise ValueError("a Stribeck table needs at least two knots and one value per knot")
         if not (np.all(np.isfinite(u)) and np.all(np.isfinite(val))):
@@ -116,6 +116,8 @@ class FrictionLaw:
     psi_scale: ScheduleLike = 1.0
 
     def __post_init__(self) -> None:
+        if self.psi is not None and not isinstance(self.psi, StribeckTable):
+            raise TypeError(f"psi must be a StribeckTable (e.g. StribeckTable.from_function(f, u_min, u_max)), got {self.psi!r}")
         for name in ("mu_plus", "mu_minus", "c_plus", "c_minus", "psi_scale"):
             object.__setattr__(self, name, _coefficient(name, getattr(self, name)))
 

@@ -13,9 +13,10 @@ from functools import cached_property
 
 import numpy as np
 
+from . import validation as check
 from .friction import FrictionLaw
 from .sampled import SampledCrawler, build_sampled
-from .schedules import Affine, Constant, Schedule, ScheduleLike, as_schedule
+from .schedules import Affine, Constant, Schedule, ScheduleLike, as_schedule, breakpoints_over, minimum_over
 
 __all__ = ["DiscreteCrawler", "ContinuousCrawler", "GRAVITY", "DEFAULT_STEPS"]
 
@@ -28,28 +29,44 @@ DEFAULT_STEPS = 256
 _CHECK_STEPS = 1024
 
 
-def _finite_scalar(name: str, value: float) -> float:
-    try:
-        out = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a finite number, got {value!r}") from None
-    if not np.isfinite(out):
-        raise ValueError(f"{name} must be finite, got {value!r}")
-    return out
+_finite_scalar = check.finite
+_period = check.period
+
+MAX_STEPS = 1 << 20
+"""Most steps per period accepted by ``sample``."""
 
 
-def _period(value: float) -> float:
-    out = _finite_scalar("period", value)
-    if out <= 0:
-        raise ValueError(f"period must be positive (seconds), got {value!r}")
-    return out
+def _grid(period: float, n_steps: int, breaks: np.ndarray = np.zeros(0)) -> np.ndarray:
+    """Step ends over one period: ``n_steps`` equal steps, with the grid node nearest each breakpoint
+    moved onto it (or, when that node is taken, the breakpoint added as one more node). Shape (N + 1,)."""
+    n = check.count("n_steps", n_steps, 4, MAX_STEPS)
+    t = np.linspace(0.0, period, n + 1)
+    h = period / n
+    taken = np.zeros(n + 1, dtype=bool)
+    taken[[0, n]] = True
+    extra = []
+    for b in np.unique(np.mod(breaks, period)):
+        j = int(round(b / h))
+        if abs(b - t[j]) <= 1e-9 * h and (j in (0, n) or not taken[j]):
+            taken[j] = True
+            if 0 < j < n:
+                t[j] = b
+            continue
+        j = min(max(j, 1), n - 1)
+        if taken[j]:
+            extra.append(b)
+        else:
+            t[j] = b
+            taken[j] = True
+    return np.sort(np.concatenate([t, extra])) if extra else t
 
 
-def _grid(period: float, n_steps: int) -> tuple[np.ndarray, np.ndarray]:
-    if int(n_steps) != n_steps or n_steps < 4:
-        raise ValueError(f"n_steps must be an integer >= 4, got {n_steps!r}")
-    t = np.linspace(0.0, period, int(n_steps) + 1)
-    return t, 0.5 * (t[1:] + t[:-1])
+def _kinks_at(t: np.ndarray, breaks: np.ndarray, period: float) -> np.ndarray:
+    """Which step starts ``t[:-1]`` lie on a kink of the shape, shape (N,)."""
+    if breaks.size == 0:
+        return np.zeros(t.size - 1, dtype=bool)
+    dist = np.abs(t[:-1, None] - np.mod(breaks, period)[None, :])
+    return np.any((dist <= 1e-9 * period) | (np.abs(dist - period) <= 1e-9 * period), axis=1)
 
 
 def _friction_arrays(laws: Sequence[FrictionLaw], tm: np.ndarray) -> dict[str, np.ndarray]:
@@ -81,8 +98,8 @@ class DiscreteCrawler:
         period: T in seconds.
         links: link-length schedules (m), or None.
         positions: position schedules (m), or None.
-        load: external force ``B(t)`` on the barycentre, N.
-        slope: ground inclination (rad); adds ``-M g sin(slope)`` to the load.
+        load: external force on the barycentre besides gravity, N.
+        slope: ground inclination (rad); ``total_load`` adds ``-M g sin(slope)`` to ``load``.
     """
 
     masses: Sequence[float]
@@ -111,10 +128,8 @@ class DiscreteCrawler:
             for name, sched in law.schedules.items():
                 as_schedule(sched, period, f"friction.{name}")
         self._set_shape(n, period)
-        object.__setattr__(self, "slope", _finite_scalar("slope", self.slope))
-        if not -np.pi / 2 < self.slope < np.pi / 2:
-            raise ValueError(f"slope must lie in (-pi/2, pi/2) rad, got {self.slope!r}")
-        object.__setattr__(self, "load", _load_schedule(self.load, self.slope, float(masses.sum()), period))
+        object.__setattr__(self, "slope", check.slope(self.slope))
+        object.__setattr__(self, "load", as_schedule(self.load, period, "load"))
         self.sample(_CHECK_STEPS).dissipation_bounds()
 
     def _set_shape(self, n: int, period: float) -> None:
@@ -124,9 +139,8 @@ class DiscreteCrawler:
             links = tuple(as_schedule(s, period, f"links[{j}]") for j, s in enumerate(self.links))
             if len(links) != n - 1:
                 raise ValueError(f"links must hold n - 1 = {n - 1} schedules, got {len(links)}")
-            t = np.linspace(0.0, period, 2049)
             for j, s in enumerate(links):
-                low = float(np.min(s(t))) if len(t) else 1.0
+                low = minimum_over(s, period)
                 if low <= 0:
                     raise ValueError(f"links[{j}] must stay positive (a link length), its minimum is {low:g} m")
             object.__setattr__(self, "links", links)
@@ -148,6 +162,37 @@ class DiscreteCrawler:
     def is_monotone(self) -> bool:
         return all(f.is_monotone for f in self.friction)
 
+    @property
+    def total_load(self) -> Schedule:
+        """``load`` plus gravity along the slope, ``-M g sin(slope)``, N."""
+        return _load_schedule(self.load, self.slope, self.total_mass, self.period)
+
+    @property
+    def _shape_schedules(self) -> tuple[Schedule, ...]:
+        return tuple(self.links if self.links is not None else self.positions)
+
+    def breakpoints(self) -> tuple[np.ndarray, np.ndarray]:
+        """Kinks over one period, s: of the shape, and of every schedule (shape, friction, load)."""
+        T = self.period
+        shape = [breakpoints_over(s, T) for s in self._shape_schedules]
+        other = [breakpoints_over(s, T) for law in self.friction for s in law.schedules.values()]
+        other.append(breakpoints_over(self.load, T))
+        shape_b = np.unique(np.concatenate([np.zeros(0), *shape]))
+        return shape_b, np.unique(np.concatenate([shape_b, *other]))
+
+    def relative_rates(self, t0: np.ndarray, t1: np.ndarray) -> np.ndarray:
+        """``w_i``: mean rates of the positions relative to the barycentre over each ``[t0, t1]``, m/s, shape (K, n).
+
+        Built from each schedule's own ``rate`` (exact slopes of piecewise-linear pieces), never from
+        differences of absolute positions, so masses that move together get bit-identical offsets."""
+        t0 = np.asarray(t0, dtype=float)
+        t1 = np.asarray(t1, dtype=float)
+        rates = np.stack([s.rate(t0, t1) for s in self._shape_schedules], axis=-1)
+        if self.links is not None:
+            rates = np.concatenate([np.zeros((t0.size, 1)), np.cumsum(rates, axis=-1)], axis=-1)
+        m = np.asarray(self.masses)
+        return rates - (rates @ m / m.sum())[:, None]
+
     def relative_positions(self, t: np.ndarray) -> np.ndarray:
         """``z_i(t)``: positions relative to the barycentre, m, shape (len(t), n)."""
         t = np.asarray(t, dtype=float)
@@ -160,14 +205,20 @@ class DiscreteCrawler:
         return x - (x @ m / m.sum())[..., None]
 
     def sample(self, n_steps: int = DEFAULT_STEPS) -> SampledCrawler:
-        """The crawler on ``n_steps`` steps per period (see ``sampled.py``)."""
-        t, tm = _grid(self.period, n_steps)
+        """The crawler on ``n_steps`` steps per period (see ``sampled.py``).
+
+        Every kink of a schedule (``Schedule.breakpoints``) is a grid node: the nearest node moves
+        onto it, or it is added (then the grid has more than ``n_steps`` steps).
+        """
+        shape_b, all_b = self.breakpoints()
+        t = _grid(self.period, n_steps, all_b)
+        tm = 0.5 * (t[1:] + t[:-1])
         fr = _friction_arrays(self.friction, tm)
         tables = [[None if f.psi is None else (np.asarray(f.psi.u), np.asarray(f.psi.values)) for f in self.friction]]
         return build_sampled(
             np.array([self.period]),
             np.array([self.total_mass]),
-            self.load(tm)[None],
+            self.total_load(tm)[None],
             self.relative_positions(t)[None],
             fr["mu_plus"],
             fr["mu_minus"],
@@ -175,13 +226,21 @@ class DiscreteCrawler:
             fr["c_minus"],
             fr["psi_scale"],
             tables,
+            w=self.relative_rates(t[:-1], t[1:])[None],
+            h=np.diff(t)[None],
+            kink=_kinks_at(t, shape_b, self.period)[None],
         )
 
     def mirrored(self) -> DiscreteCrawler:
-        """The crawler seen in a mirror: positions and load change sign, friction laws mirror."""
+        """The crawler seen in a mirror: positions, load and slope change sign, friction laws mirror."""
         pos = [Affine(s, -1.0) for s in _positions_as_schedules(self)]
         return replace(
-            self, links=None, positions=pos, friction=[f.mirrored() for f in self.friction], load=Affine(self.load, -1.0)
+            self,
+            links=None,
+            positions=pos,
+            friction=[f.mirrored() for f in self.friction],
+            load=Affine(self.load, -1.0),
+            slope=-self.slope,
         )
 
 
@@ -197,6 +256,14 @@ class _Column(Schedule):
     def __call__(self, t: np.ndarray | float) -> np.ndarray:
         t = np.asarray(t, dtype=float)
         return self.crawler.relative_positions(t.ravel())[:, self.index].reshape(t.shape)
+
+    @property
+    def breakpoints(self) -> tuple[float, ...]:
+        return tuple(self.crawler.breakpoints()[0])
+
+    def rate(self, t0: np.ndarray, t1: np.ndarray) -> np.ndarray:
+        t0, t1 = np.broadcast_arrays(np.asarray(t0, dtype=float), np.asarray(t1, dtype=float))
+        return self.crawler.relative_rates(t0.ravel(), t1.ravel())[:, self.index].reshape(t0.shape)
 
 
 def _positions_as_schedules(crawler: DiscreteCrawler) -> list[Schedule]:
@@ -246,8 +313,7 @@ class ContinuousCrawler:
             raise ValueError(f"body must be an interval (xi_a, xi_b) with xi_a < xi_b, got {self.body!r}")
         object.__setattr__(self, "body", (a, b))
         object.__setattr__(self, "period", _period(self.period))
-        if int(self.cells) != self.cells or self.cells < 1:
-            raise ValueError(f"cells must be a positive integer, got {self.cells!r}")
+        object.__setattr__(self, "cells", check.count("cells", self.cells, 1, 1 << 16))
         rho = self._cell_density()
         if np.any(rho < 0) or not np.all(np.isfinite(rho)):
             raise ValueError("density must be finite and non-negative")
@@ -263,11 +329,14 @@ class ContinuousCrawler:
             vals = self._field(name, getattr(self, name), t)
             if vals.min() < 0:
                 raise ValueError(f"friction coefficient {name} must be non-negative, its minimum is {vals.min():g}")
-        object.__setattr__(self, "slope", _finite_scalar("slope", self.slope))
-        if not -np.pi / 2 < self.slope < np.pi / 2:
-            raise ValueError(f"slope must lie in (-pi/2, pi/2) rad, got {self.slope!r}")
-        object.__setattr__(self, "load", _load_schedule(self.load, self.slope, self.total_mass, self.period))
+        object.__setattr__(self, "slope", check.slope(self.slope))
+        object.__setattr__(self, "load", as_schedule(self.load, self.period, "load"))
         self.sample(_CHECK_STEPS).dissipation_bounds()
+
+    @property
+    def total_load(self) -> Schedule:
+        """``load`` plus gravity along the slope, ``-M g sin(slope)``, N."""
+        return _load_schedule(self.load, self.slope, self.total_mass, self.period)
 
     @cached_property
     def _edges(self) -> np.ndarray:
@@ -314,7 +383,8 @@ class ContinuousCrawler:
 
     def sample(self, n_steps: int = DEFAULT_STEPS) -> SampledCrawler:
         """Ramp cells carry the dry friction; viscous friction acts at cell midpoints."""
-        t, tm = _grid(self.period, n_steps)
+        t = _grid(self.period, n_steps)
+        tm = 0.5 * (t[1:] + t[:-1])
         z = self.node_positions(t)
         dxi = np.diff(self._edges)[None, :]
         cols = {n: self._field(n, getattr(self, n), tm[:, None]) * dxi for n in ("mu_plus", "mu_minus", "c_plus", "c_minus")}
@@ -323,7 +393,7 @@ class ContinuousCrawler:
         return build_sampled(
             np.array([self.period]),
             np.array([self.total_mass]),
-            self.load(tm)[None],
+            self.total_load(tm)[None],
             zmid[None],
             zero[None],
             zero[None],

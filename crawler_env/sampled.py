@@ -2,7 +2,7 @@
 
 Discrete and continuous crawlers, single or batched, all become one ``SampledCrawler``
 with a leading batch axis of G gaits of the same structure. On step k,
-``[t_k, t_k + h]`` with ``h = T / N``:
+``[t_k, t_k + h_k]`` (uniform ``h = T / N`` unless a schedule's kinks were put on the grid):
 
 * ``w[g, k, i]`` is the difference quotient ``(z_i(t_{k+1}) - z_i(t_k)) / h`` of contact
   i's position relative to the barycentre: summed over a period it is exactly 0, so the
@@ -43,6 +43,12 @@ class SampledCrawler:
         ramp_mu_plus, ramp_mu_minus: dry force of each cell, N, shape (G, N, R).
         z: positions relative to the barycentre of the Q tracked points (masses or body
             nodes) at the N + 1 step ends, m, shape (G, N + 1, Q).
+        h: step lengths, s, shape (G, N), summing to the period.
+        kink: whether the shape has a kink at the start of each step (w may jump there), shape (G, N).
+
+    Raises:
+        ValueError: for arrays of inconsistent shapes, non-finite values, negative friction,
+            a non-positive mass or step, or Stribeck tables that are not increasing.
     """
 
     period: np.ndarray
@@ -62,6 +68,11 @@ class SampledCrawler:
     ramp_mu_plus: np.ndarray
     ramp_mu_minus: np.ndarray
     z: np.ndarray
+    h: np.ndarray
+    kink: np.ndarray
+
+    def __post_init__(self) -> None:
+        _validate(self)
 
     @property
     def n_gaits(self) -> int:
@@ -100,20 +111,27 @@ class SampledCrawler:
             self.ramp_wb,
             self.ramp_mu_plus,
             self.ramp_mu_minus,
+            self.h,
+            self.kink,
         )
+
+    @property
+    def t(self) -> np.ndarray:
+        """Step ends over one period, s, shape (G, N + 1)."""
+        return np.concatenate([np.zeros((self.n_gaits, 1)), np.cumsum(self.h, axis=1)], axis=1)
 
     @cached_property
     def _summary(self) -> tuple:
-        return K.summarize(*self.raw())
+        return K.summarize(self.raw())
 
     @cached_property
     def _tables(self) -> tuple:
         # built once per batch: the packed per-step tables of G (see ``_kernels.TABLE``)
-        h, D, stri, sps = K.build_tables(self.raw())
-        return h, D, stri, sps, self.psi_u, self.psi_v, self.psi_n
+        D, stri, sps = K.build_tables(self.raw())
+        return D, stri, sps, self.psi_u, self.psi_v, self.psi_n
 
     def kernel_args(self) -> tuple:
-        """Arrays in the order the kernels take them: step h (G,), tables, Stribeck data."""
+        """Arrays in the order the kernels take them: tables, Stribeck flags, scales and tables."""
         return self._tables
 
     def gait(self, g: int) -> tuple:
@@ -151,6 +169,46 @@ class SampledCrawler:
         return np.where(bad, np.nan, lo), np.where(bad, np.nan, hi)
 
 
+def _validate(s: SampledCrawler) -> None:
+    """Every array of a batch is consistent with the others (the kernels index them unchecked)."""
+    for f in fields(s):
+        arr = getattr(s, f.name)
+        if not isinstance(arr, np.ndarray):
+            raise ValueError(f"SampledCrawler.{f.name} must be a numpy array, got {type(arr).__name__}")
+        if f.name not in ("psi_n", "kink") and (arr.dtype != np.float64 or not np.all(np.isfinite(arr))):
+            raise ValueError(f"SampledCrawler.{f.name} must be finite float64 values")
+    G = s.period.shape[0] if s.period.ndim == 1 else -1
+    if G < 1 or s.w.ndim != 3 or s.w.shape[0] != G:
+        raise ValueError("SampledCrawler: period must have shape (G,) with G >= 1 and w shape (G, N, P)")
+    _, N, P = s.w.shape
+    R = s.ramp_wa.shape[2] if s.ramp_wa.ndim == 3 else -1
+    L = s.psi_u.shape[2] if s.psi_u.ndim == 3 else -1
+    expected = {
+        "mass": (G,), "load": (G, N), "h": (G, N), "kink": (G, N), "psi_n": (G, P), "psi_u": (G, P, L), "psi_v": (G, P, L),
+        **{n: (G, N, P) for n in ("mu_plus", "mu_minus", "c_plus", "c_minus", "psi_scale")},
+        **{n: (G, N, R) for n in ("ramp_wa", "ramp_wb", "ramp_mu_plus", "ramp_mu_minus")},
+    }
+    for name, shape in expected.items():
+        if getattr(s, name).shape != shape:
+            raise ValueError(f"SampledCrawler.{name} must have shape {shape}, got {getattr(s, name).shape}")
+    if N < 4 or s.z.ndim != 3 or s.z.shape[:2] != (G, N + 1):
+        raise ValueError(f"SampledCrawler: N >= 4 steps and z of shape (G, N + 1, Q) needed, got w {s.w.shape}, z {s.z.shape}")
+    if s.kink.dtype != np.bool_ or s.psi_n.dtype != np.int64:
+        raise ValueError("SampledCrawler.kink must be bool and psi_n int64")
+    if np.any(s.mass <= 0) or np.any(s.period <= 0) or np.any(s.h <= 0):
+        raise ValueError("SampledCrawler: masses, periods and steps must be positive")
+    if not np.allclose(s.h.sum(axis=1), s.period, rtol=1e-9, atol=0.0):
+        raise ValueError("SampledCrawler: the steps of each gait must add up to its period")
+    for name in ("mu_plus", "mu_minus", "c_plus", "c_minus", "ramp_mu_plus", "ramp_mu_minus"):
+        if np.any(getattr(s, name) < 0):
+            raise ValueError(f"SampledCrawler.{name} must be non-negative")
+    if np.any(s.psi_n < 0) or np.any(s.psi_n > L) or np.any(s.psi_n == 1):
+        raise ValueError(f"SampledCrawler.psi_n must be 0 or between 2 and {L}")
+    used = np.arange(L)[None, None, 1:] < s.psi_n[:, :, None]
+    if np.any(used & (np.diff(s.psi_u, axis=2) <= 0)):
+        raise ValueError("SampledCrawler.psi_u must increase strictly over the used knots")
+
+
 def build_sampled(
     period: np.ndarray,
     mass: np.ndarray,
@@ -165,6 +223,9 @@ def build_sampled(
     ramp_z: tuple[np.ndarray, np.ndarray] | None = None,
     ramp_mu: tuple[np.ndarray, np.ndarray] | None = None,
     z_tracked: np.ndarray | None = None,
+    w: np.ndarray | None = None,
+    h: np.ndarray | None = None,
+    kink: np.ndarray | None = None,
 ) -> SampledCrawler:
     """Assemble a batch from positions at step ends and coefficients at mid-step.
 
@@ -179,13 +240,17 @@ def build_sampled(
         ramp_z: positions of the two ends of each ramp cell at step ends, each (G, N + 1, R).
         ramp_mu: dry forces of each ramp cell at mid-step, each (G, N, R).
         z_tracked: points reported in trajectories, (G, N + 1, Q); defaults to the contacts.
+        w: the contacts' slip offsets (mean rates of ``z_contacts`` over each step, m/s, shape
+            (G, N, P)) when known more exactly than by differencing ``z_contacts``.
+        h: step lengths, s, shape (G, N); default ``period / N``.
+        kink: kinks of the shape at step starts, shape (G, N); default none.
     """
     period = np.asarray(period, dtype=float)
     G = period.shape[0]
     N = z_contacts.shape[1] - 1
     P = z_contacts.shape[2]
-    h = (period / N)[:, None, None]
-    w = np.diff(z_contacts, axis=1) / h
+    h = np.repeat((period / N)[:, None], N, axis=1) if h is None else np.asarray(h, dtype=float)
+    w = np.diff(z_contacts, axis=1) / h[:, :, None] if w is None else w
     if psi_scale is None:
         psi_scale = np.ones((G, N, P))
     L = 2
@@ -200,12 +265,13 @@ def build_sampled(
                 if table is not None:
                     n = len(table[0])
                     psi_u[g, i, :n], psi_v[g, i, :n], psi_n[g, i] = table[0], table[1], n
+                    psi_u[g, i, n:] = psi_u[g, i, n - 1] + 1.0 + np.arange(L - n)
     if ramp_z is None:
         empty = np.zeros((G, N, 0))
         wa = wb = rmp = rmm = empty
     else:
-        wa = np.diff(ramp_z[0], axis=1) / h
-        wb = np.diff(ramp_z[1], axis=1) / h
+        wa = np.diff(ramp_z[0], axis=1) / h[:, :, None]
+        wb = np.diff(ramp_z[1], axis=1) / h[:, :, None]
         rmp, rmm = (np.ascontiguousarray(a, dtype=float) for a in ramp_mu)
     arrays = dict(
         period=period,
@@ -225,8 +291,10 @@ def build_sampled(
         ramp_mu_plus=rmp,
         ramp_mu_minus=rmm,
         z=z_contacts if z_tracked is None else z_tracked,
+        h=h,
+        kink=np.zeros((G, N), dtype=bool) if kink is None else np.asarray(kink, dtype=bool),
     )
-    return SampledCrawler(**{k: np.ascontiguousarray(v) for k, v in arrays.items()})
+    return SampledCrawler(**{k: np.ascontiguousarray(v, dtype=None if k in ("psi_n", "kink") else float) for k, v in arrays.items()})
 
 
 def stack_sampled(parts: Sequence[SampledCrawler]) -> SampledCrawler:

@@ -12,6 +12,9 @@ from dataclasses import dataclass, field
 from typing import Union
 
 import numpy as np
+from scipy.optimize import minimize_scalar
+
+from . import validation as check
 
 __all__ = [
     "Schedule",
@@ -20,32 +23,29 @@ __all__ = [
     "PiecewiseLinear",
     "FunctionSchedule",
     "Affine",
+    "Sum",
     "triangle_wave",
     "trapezoid_wave",
     "as_schedule",
+    "breakpoints_over",
+    "minimum_over",
     "ScheduleLike",
 ]
 
 
-def _finite(name: str, value: np.ndarray) -> np.ndarray:
-    arr = np.asarray(value, dtype=float)
-    if not np.all(np.isfinite(arr)):
-        raise ValueError(f"{name} must be finite, got {value!r}")
-    return arr
+_finite = check.finite_array
 
 
 def _positive_period(period: float | None) -> float | None:
-    if period is None:
-        return None
-    if not np.isfinite(period) or period <= 0:
-        raise ValueError(f"period must be a positive finite number of seconds, got {period!r}")
-    return float(period)
+    return None if period is None else check.period(period)
 
 
 class Schedule:
     """Base class of T-periodic scalar schedules ``s(t)``.
 
-    ``period`` is ``None`` for a constant (periodic with any period).
+    ``period`` is ``None`` for a constant (periodic with any period). ``breakpoints`` are
+    the times in ``[0, period)`` where the schedule has a kink (its slope jumps): the
+    solver puts them on its grid, so a piecewise-linear gait is integrated exactly.
     """
 
     period: float | None
@@ -57,6 +57,17 @@ class Schedule:
     def is_constant(self) -> bool:
         return False
 
+    @property
+    def breakpoints(self) -> tuple[float, ...]:
+        """Kinks in ``[0, period)``, s (none for a smooth schedule)."""
+        return ()
+
+    def rate(self, t0: np.ndarray, t1: np.ndarray) -> np.ndarray:
+        """Mean rate of change ``(s(t1) - s(t0)) / (t1 - t0)`` over each interval (units of s per second)."""
+        t0 = np.asarray(t0, dtype=float)
+        t1 = np.asarray(t1, dtype=float)
+        return (self(t1) - self(t0)) / (t1 - t0)
+
 
 @dataclass(frozen=True)
 class Constant(Schedule):
@@ -66,7 +77,8 @@ class Constant(Schedule):
     period: float | None = None
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "value", float(_finite("value", self.value)))
+        object.__setattr__(self, "value", check.finite("value", self.value))
+        object.__setattr__(self, "period", _positive_period(self.period))
 
     def __call__(self, t: np.ndarray | float) -> np.ndarray:
         return np.full(np.shape(t), self.value)
@@ -74,6 +86,9 @@ class Constant(Schedule):
     @property
     def is_constant(self) -> bool:
         return True
+
+    def rate(self, t0: np.ndarray, t1: np.ndarray) -> np.ndarray:
+        return np.zeros(np.broadcast(np.asarray(t0), np.asarray(t1)).shape)
 
 
 @dataclass(frozen=True)
@@ -93,8 +108,8 @@ class Fourier(Schedule):
     sin: tuple[float, ...] = ()
 
     def __post_init__(self) -> None:
-        _positive_period(self.period)
-        object.__setattr__(self, "mean", float(_finite("mean", self.mean)))
+        object.__setattr__(self, "period", _positive_period(self.period))
+        object.__setattr__(self, "mean", check.finite("mean", self.mean))
         a = tuple(float(x) for x in _finite("cos", np.atleast_1d(self.cos)).ravel()) if len(self.cos) else ()
         b = tuple(float(x) for x in _finite("sin", np.atleast_1d(self.sin)).ravel()) if len(self.sin) else ()
         k = max(len(a), len(b))
@@ -132,7 +147,7 @@ class PiecewiseLinear(Schedule):
     values: tuple[float, ...]
 
     def __post_init__(self) -> None:
-        _positive_period(self.period)
+        object.__setattr__(self, "period", _positive_period(self.period))
         times = _finite("times", self.times).ravel()
         values = _finite("values", self.values).ravel()
         if times.size == 0 or times.size != values.size:
@@ -144,9 +159,33 @@ class PiecewiseLinear(Schedule):
 
     def __call__(self, t: np.ndarray | float) -> np.ndarray:
         tt = np.mod(np.asarray(t, dtype=float), self.period)
+        knots, vals = self._knots()
+        return np.interp(tt, knots, vals)
+
+    def _knots(self) -> tuple[np.ndarray, np.ndarray]:
         knots = np.concatenate([[self.times[-1] - self.period], self.times, [self.times[0] + self.period]])
         vals = np.concatenate([[self.values[-1]], self.values, [self.values[0]]])
-        return np.interp(tt, knots, vals)
+        return knots, vals
+
+    @property
+    def breakpoints(self) -> tuple[float, ...]:
+        return self.times if len(self.times) > 1 else ()
+
+    def rate(self, t0: np.ndarray, t1: np.ndarray) -> np.ndarray:
+        """Exact mean slope: an interval inside one linear piece gets that piece's slope bit for bit."""
+        t0 = np.asarray(t0, dtype=float)
+        t1 = np.asarray(t1, dtype=float)
+        knots, vals = self._knots()
+        slopes = np.diff(vals) / np.diff(knots)
+        base = np.floor(t0 / self.period) * self.period
+        a, b = t0 - base, t1 - base
+        piece = np.clip(np.searchsorted(knots, a, side="right") - 1, 0, slopes.size - 1)
+        inside = b <= knots[np.minimum(piece + 1, knots.size - 1)]
+        out = np.where(inside, slopes[piece], 0.0)
+        if not np.all(inside):
+            spread = ~inside
+            out[spread] = (self(t1[spread]) - self(t0[spread])) / (t1[spread] - t0[spread])
+        return out
 
 
 @dataclass(frozen=True)
@@ -158,8 +197,10 @@ class Affine(Schedule):
     offset: float = 0.0
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "scale", float(_finite("scale", self.scale)))
-        object.__setattr__(self, "offset", float(_finite("offset", self.offset)))
+        if not isinstance(self.base, Schedule):
+            raise TypeError(f"Affine needs a Schedule as base, got {self.base!r}")
+        object.__setattr__(self, "scale", check.finite("scale", self.scale))
+        object.__setattr__(self, "offset", check.finite("offset", self.offset))
 
     @property
     def period(self) -> float | None:  # type: ignore[override]
@@ -167,6 +208,72 @@ class Affine(Schedule):
 
     def __call__(self, t: np.ndarray | float) -> np.ndarray:
         return self.scale * self.base(t) + self.offset
+
+    @property
+    def breakpoints(self) -> tuple[float, ...]:
+        return self.base.breakpoints if self.scale != 0.0 else ()
+
+    def rate(self, t0: np.ndarray, t1: np.ndarray) -> np.ndarray:
+        return self.scale * self.base.rate(t0, t1)
+
+
+@dataclass(frozen=True)
+class Sum(Schedule):
+    """``s(t) = sum of terms(t)``; the period is the longest of the terms' (each must divide it)."""
+
+    terms: tuple[Schedule, ...]
+
+    def __post_init__(self) -> None:
+        terms = tuple(self.terms)
+        if not terms or not all(isinstance(s, Schedule) for s in terms):
+            raise TypeError("Sum needs one or more Schedules")
+        periods = [s.period for s in terms if s.period is not None]
+        if periods and not all(_commensurate(max(periods), p) for p in periods):
+            raise ValueError(f"the periods of a Sum must divide the longest one, got {periods}")
+        object.__setattr__(self, "terms", terms)
+
+    @property
+    def period(self) -> float | None:  # type: ignore[override]
+        periods = [s.period for s in self.terms if s.period is not None]
+        return max(periods) if periods else None
+
+    def __call__(self, t: np.ndarray | float) -> np.ndarray:
+        return sum((s(t) for s in self.terms), np.zeros(np.shape(t)))
+
+    @property
+    def breakpoints(self) -> tuple[float, ...]:
+        if self.period is None:
+            return ()
+        return tuple(np.unique(np.concatenate([[0.0], *(breakpoints_over(s, self.period) for s in self.terms)]))[1:])
+
+    def rate(self, t0: np.ndarray, t1: np.ndarray) -> np.ndarray:
+        return sum((s.rate(t0, t1) for s in self.terms), np.zeros(np.broadcast(np.asarray(t0), np.asarray(t1)).shape))
+
+
+def breakpoints_over(schedule: Schedule, period: float) -> np.ndarray:
+    """The kinks of ``schedule`` over ``[0, period)`` (its own breakpoints repeated when its period divides ``period``)."""
+    own = np.asarray(schedule.breakpoints, dtype=float)
+    if own.size == 0 or schedule.period is None:
+        return np.zeros(0)
+    reps = int(round(period / schedule.period))
+    out = (own[None, :] + schedule.period * np.arange(reps)[:, None]).ravel()
+    return np.sort(out[out < period])
+
+
+def minimum_over(s: Schedule, period: float, points: int = 2049) -> float:
+    """The minimum of a schedule over a period: sampled on ``points`` times and its kinks, then refined
+    around the lowest samples (a smooth dip between two sample times is found)."""
+    t = np.unique(np.concatenate([np.linspace(0.0, period, points), breakpoints_over(s, period)]))
+    vals = s(t)
+    low = float(np.min(vals))
+    for j in np.argsort(vals)[:4]:
+        a, b = t[max(j - 1, 0)], t[min(j + 1, t.size - 1)]
+        if b > a:
+            res = minimize_scalar(
+                lambda x: float(s(np.array([x]))[0]), bounds=(a, b), method="bounded", options={"xatol": 1e-12 * period}
+            )
+            low = min(low, float(res.fun))
+    return low
 
 
 def triangle_wave(period: float, low: float, high: float, rise: float = 0.5, phase: float = 0.0) -> PiecewiseLinear:
@@ -205,6 +312,9 @@ def _periodic_knots(period: float, fractions: list[float], values: list[float], 
 class FunctionSchedule(Schedule):
     """Any user function ``f(t)`` (vectorised over numpy arrays), checked to be T-periodic.
 
+    ``kinks``: the times in ``[0, period)`` where ``f`` has a kink, if any (put on the
+    solver grid, as for ``PiecewiseLinear``).
+
     Raises:
         ValueError: if ``f`` is not finite, not vectorised, or ``f(t + T) != f(t)``
             (checked on 257 points of two periods, relative tolerance ``rtol``).
@@ -213,9 +323,20 @@ class FunctionSchedule(Schedule):
     func: Callable[[np.ndarray], np.ndarray]
     period: float
     rtol: float = field(default=1e-9, repr=False)
+    kinks: tuple[float, ...] = ()
 
     def __post_init__(self) -> None:
-        _positive_period(self.period)
+        if not callable(self.func):
+            raise TypeError(f"FunctionSchedule needs a callable, got {self.func!r}")
+        object.__setattr__(self, "period", _positive_period(self.period))
+        rtol = check.finite("rtol", self.rtol)
+        if not 0 <= rtol < 1:
+            raise ValueError(f"rtol must lie in [0, 1), got {self.rtol!r}")
+        object.__setattr__(self, "rtol", rtol)
+        kinks = _finite("kinks", self.kinks).ravel()
+        if np.any(np.diff(kinks) <= 0) or (kinks.size and (kinks[0] < 0 or kinks[-1] >= self.period)):
+            raise ValueError("kinks must increase strictly inside [0, period)")
+        object.__setattr__(self, "kinks", tuple(kinks.tolist()))
         t = np.linspace(0.0, self.period, 257)
         f0 = self._eval(t)
         f1 = self._eval(t + self.period)
@@ -224,15 +345,22 @@ class FunctionSchedule(Schedule):
             raise ValueError(f"schedule function {self.func!r} is not {self.period}-periodic")
 
     def _eval(self, t: np.ndarray) -> np.ndarray:
-        out = np.asarray(self.func(t), dtype=float)
-        if out.shape != t.shape:
-            out = np.broadcast_to(out, t.shape).astype(float)
+        try:
+            out = np.asarray(self.func(t), dtype=float)
+            if out.shape != t.shape:
+                out = np.broadcast_to(out, t.shape).astype(float)
+        except (TypeError, ValueError) as err:
+            raise ValueError(f"schedule function {self.func!r} must map an array of times to an array of numbers: {err}") from None
         if not np.all(np.isfinite(out)):
             raise ValueError(f"schedule function {self.func!r} returned non-finite values")
         return out
 
     def __call__(self, t: np.ndarray | float) -> np.ndarray:
         return self._eval(np.asarray(t, dtype=float))
+
+    @property
+    def breakpoints(self) -> tuple[float, ...]:
+        return self.kinks
 
 
 ScheduleLike = Union[float, int, Schedule, Callable[[np.ndarray], np.ndarray]]

@@ -13,6 +13,7 @@ from typing import Union
 import numpy as np
 
 from . import _kernels as K
+from . import validation as check
 from .models import DEFAULT_STEPS, ContinuousCrawler, DiscreteCrawler
 from .sampled import SampledCrawler, stack_sampled
 
@@ -122,16 +123,15 @@ def simulate(crawler: Crawler | SampledCrawler, v0: float, periods: int, n_steps
     sampled = as_sampled(crawler, n_steps)
     if sampled.n_gaits != 1:
         raise ValueError("simulate takes a single crawler; use poincare for batches")
-    if int(periods) != periods or periods < 1:
-        raise ValueError(f"periods must be a positive integer, got {periods!r}")
+    periods = check.count("periods", periods, 1, max(1, 10**8 // sampled.n_steps))
     v = float(_velocities(v0)[0])
     args = sampled.gait(0)
-    vs, xs, stuck, st = K.trajectory(v, int(periods), *args)
+    vs, xs, stuck, st = K.trajectory(v, periods, *args)
     if st != K.STATUS_OK:
         raise SolverError("event bound exceeded in a step")
-    N = sampled.n_steps
     T = float(sampled.period[0])
-    t = np.linspace(0.0, periods * T, periods * N + 1)
+    t0 = sampled.t[0]
+    t = np.concatenate([T * p + t0[:-1] for p in range(periods)] + [[periods * T]])
     z = sampled.z[0]
     zz = np.concatenate([np.tile(z[:-1], (int(periods), 1)), z[-1:]], axis=0)
     return Trajectory(t, vs, xs, xs[:, None] + zz, stuck, T)

@@ -1,0 +1,93 @@
+"""Input checks shared by every layer: one place for each rule and its message.
+
+Each check returns the cleaned value or raises ``ValueError`` (``TypeError`` for a value
+of the wrong kind) naming the parameter, never a later ``OverflowError`` or NaN.
+"""
+
+from __future__ import annotations
+
+import math
+import operator
+
+import numpy as np
+
+__all__ = ["finite", "finite_array", "positive", "non_negative", "period", "count", "slope", "MAX_PERIOD"]
+
+MAX_PERIOD = 1e6
+"""Largest accepted period, s: beyond it a period's steps cannot be resolved in double precision."""
+
+
+def finite(name: str, value: object) -> float:
+    """A finite real number."""
+    if isinstance(value, (complex, np.complexfloating)):
+        raise TypeError(f"{name} must be a real number, got {value!r}")
+    try:
+        out = float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError, OverflowError):
+        raise ValueError(f"{name} must be a finite number, got {value!r}") from None
+    if not math.isfinite(out):
+        raise ValueError(f"{name} must be finite, got {value!r}")
+    return out
+
+
+def finite_array(name: str, value: object) -> np.ndarray:
+    """An array of finite real numbers (any shape)."""
+    try:
+        arr = np.asarray(value)
+    except (TypeError, ValueError, OverflowError):
+        raise ValueError(f"{name} must be an array of finite numbers, got {value!r}") from None
+    if np.iscomplexobj(arr):
+        raise TypeError(f"{name} must be real, got complex values")
+    try:
+        arr = arr.astype(float)
+    except (TypeError, ValueError, OverflowError):
+        raise ValueError(f"{name} must be an array of finite numbers, got {value!r}") from None
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name} must be finite, got {value!r}")
+    return arr
+
+
+def positive(name: str, value: object) -> float:
+    out = finite(name, value)
+    if out <= 0:
+        raise ValueError(f"{name} must be positive, got {value!r}")
+    return out
+
+
+def non_negative(name: str, value: object) -> float:
+    out = finite(name, value)
+    if out < 0:
+        raise ValueError(f"{name} must be non-negative, got {value!r}")
+    return out
+
+
+def period(value: object, name: str = "period") -> float:
+    """A period in seconds: positive, finite and at most ``MAX_PERIOD``."""
+    out = positive(name, value)
+    if out > MAX_PERIOD:
+        raise ValueError(f"{name} must be at most {MAX_PERIOD:g} s, got {value!r}")
+    return out
+
+
+def count(name: str, value: object, low: int = 1, high: int = 10**7) -> int:
+    """An integer in ``[low, high]`` (floats that are whole numbers are accepted)."""
+    if isinstance(value, bool):
+        raise TypeError(f"{name} must be an integer, got {value!r}")
+    try:
+        out = operator.index(value)  # type: ignore[arg-type]
+    except TypeError:
+        x = finite(name, value)
+        if x != int(x):
+            raise ValueError(f"{name} must be an integer, got {value!r}") from None
+        out = int(x)
+    if not low <= out <= high:
+        raise ValueError(f"{name} must be an integer in [{low}, {high}], got {value!r}")
+    return out
+
+
+def slope(value: object, name: str = "slope") -> float:
+    """A ground inclination in rad, inside ``(-pi/2, pi/2)``."""
+    out = finite(name, value)
+    if not -np.pi / 2 < out < np.pi / 2:
+        raise ValueError(f"{name} must lie in (-pi/2, pi/2) rad, got {value!r}")
+    return out
