@@ -34,6 +34,7 @@ __all__ = [
     "frictionless",
 ]
 
+
 def _coefficient(name: str, value: ScheduleLike) -> Schedule:
     if isinstance(value, Schedule):
         sched = value

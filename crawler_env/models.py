@@ -36,7 +36,7 @@ MAX_STEPS = 1 << 20
 """Most steps per period accepted by ``sample``."""
 
 
-def _grid(period: float, n_steps: int, breaks: np.ndarray = np.zeros(0)) -> np.ndarray:
+def _grid(period: float, n_steps: int, breaks: np.ndarray | None = None) -> np.ndarray:
     """Step ends over one period: ``n_steps`` equal steps, with the grid node nearest each breakpoint
     moved onto it (or, when that node is taken, the breakpoint added as one more node). Shape (N + 1,)."""
     n = check.count("n_steps", n_steps, 4, MAX_STEPS)
@@ -45,7 +45,7 @@ def _grid(period: float, n_steps: int, breaks: np.ndarray = np.zeros(0)) -> np.n
     taken = np.zeros(n + 1, dtype=bool)
     taken[[0, n]] = True
     extra = []
-    for b in np.unique(np.mod(breaks, period)):
+    for b in np.unique(np.mod(np.zeros(0) if breaks is None else breaks, period)):
         j = int(round(b / h))
         if abs(b - t[j]) <= 1e-9 * h and (j in (0, n) or not taken[j]):
             taken[j] = True

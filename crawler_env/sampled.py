@@ -184,7 +184,13 @@ def _validate(s: SampledCrawler) -> None:
     R = s.ramp_wa.shape[2] if s.ramp_wa.ndim == 3 else -1
     L = s.psi_u.shape[2] if s.psi_u.ndim == 3 else -1
     expected = {
-        "mass": (G,), "load": (G, N), "h": (G, N), "kink": (G, N), "psi_n": (G, P), "psi_u": (G, P, L), "psi_v": (G, P, L),
+        "mass": (G,),
+        "load": (G, N),
+        "h": (G, N),
+        "kink": (G, N),
+        "psi_n": (G, P),
+        "psi_u": (G, P, L),
+        "psi_v": (G, P, L),
         **{n: (G, N, P) for n in ("mu_plus", "mu_minus", "c_plus", "c_minus", "psi_scale")},
         **{n: (G, N, R) for n in ("ramp_wa", "ramp_wb", "ramp_mu_plus", "ramp_mu_minus")},
     }
@@ -294,7 +300,8 @@ def build_sampled(
         h=h,
         kink=np.zeros((G, N), dtype=bool) if kink is None else np.asarray(kink, dtype=bool),
     )
-    return SampledCrawler(**{k: np.ascontiguousarray(v, dtype=None if k in ("psi_n", "kink") else float) for k, v in arrays.items()})
+    exact = ("psi_n", "kink")  # integer and boolean arrays keep their types
+    return SampledCrawler(**{k: np.ascontiguousarray(v, dtype=None if k in exact else float) for k, v in arrays.items()})
 
 
 def stack_sampled(parts: Sequence[SampledCrawler]) -> SampledCrawler:

@@ -350,7 +350,7 @@ class FunctionSchedule(Schedule):
             if out.shape != t.shape:
                 out = np.broadcast_to(out, t.shape).astype(float)
         except (TypeError, ValueError) as err:
-            raise ValueError(f"schedule function {self.func!r} must map an array of times to an array of numbers: {err}") from None
+            raise ValueError(f"schedule function {self.func!r} must map an array of times to numbers: {err}") from None
         if not np.all(np.isfinite(out)):
             raise ValueError(f"schedule function {self.func!r} returned non-finite values")
         return out
