@@ -93,16 +93,17 @@ def _flow_coefficients(b, tau):
     return 1.0 + em1, phi1, phi2, phi3
 
 
-@njit(cache=True, error_model="numpy")
-def _limited_slope(wp, w, wn, hp, h, hn, back, ahead):
-    """Slope of w over a step of length h from its neighbours (lengths hp, hn): monotonised-central
-    limiter, 0 at extrema, so a piecewise-linear shape keeps piecewise-constant slip offsets exactly.
-    ``back``/``ahead``: whether the neighbour behind / ahead may be used (not across a kink of the
-    shape, where w jumps); with one of them, the one-sided difference; with none, 0."""
-    db = (w - wp) / (0.5 * (hp + h))
-    df = (wn - w) / (0.5 * (h + hn))
+@njit(cache=True, inline="always", error_model="numpy")
+def _limited_slope(wp, w, wn, inv_b, inv_c, inv_f, back, ahead):
+    """Slope of w over a step from its neighbours: monotonised-central limiter, 0 at extrema, so a
+    piecewise-linear shape keeps piecewise-constant slip offsets exactly. ``inv_b``, ``inv_c``,
+    ``inv_f``: reciprocal distances between the step's middle and the neighbours' (behind, across,
+    ahead). ``back``/``ahead``: whether the neighbour behind / ahead may be used (not across a kink of
+    the shape, where w jumps); with one of them, the one-sided difference; with none, 0."""
+    db = (w - wp) * inv_b
+    df = (wn - w) * inv_f
     if back and ahead:
-        c = (wn - wp) / (0.5 * hp + h + 0.5 * hn)
+        c = (wn - wp) * inv_c
         if c > 0.0 and df > 0.0 and db > 0.0:
             m = c if c < 2.0 * df else 2.0 * df
             return m if m < 2.0 * db else 2.0 * db
@@ -156,22 +157,23 @@ def _absorb(k, D, i, j):
     D[k, oi + _BP] = 1.0 if (D[k, oi + _MP] + D[k, oi + _MM] > 0.0 or D[k, oi + _CP] != D[k, oi + _CM]) else 0.0
 
 
-@njit(cache=True, error_model="numpy")
-def _merge_ties(k, D, P, vtol, merged):
-    """Make contacts tied on step k (slip offsets equal within vtol at both ends of the step) one contact,
-    so that a rigid group slides and sticks as one. ``merged``: scratch, shape (P,). Few contacts: every
-    pair; many (bodies): neighbours in the order of their offsets."""
+@njit(cache=True, inline="always")
+def _has_ties(k, D, P, vtol):
+    """Whether two contacts are tied on step k (every pair: few contacts; many always go to the merge)."""
+    if P > 16:
+        return True
     for i in range(P):
-        merged[i] = False
-    if P <= 16:
-        for i in range(P):
-            if merged[i]:
-                continue
-            for j in range(i + 1, P):
-                if not merged[j] and _tied(k, D, i, j, vtol):
-                    _absorb(k, D, i, j)
-                    merged[j] = True
-        return
+        for j in range(i + 1, P):
+            if _tied(k, D, i, j, vtol):
+                return True
+    return False
+
+
+@njit(cache=True, error_model="numpy")
+def _merge_ties(k, D, P, vtol):
+    """Make contacts tied on step k (slip offsets equal within vtol at both ends of the step) one contact,
+    so that a rigid group slides and sticks as one: each joins the first contact of its group, in the
+    order of their offsets (a contact that has joined one takes no other)."""
     w0 = np.empty(P)
     for i in range(P):
         w0[i] = D[k, _CW * i + _W0]
@@ -207,9 +209,6 @@ def fill_tables(g, raw, D, sps):
     inv = 1.0 / M[g]
     wm = w[g]
     hg = hs[g]
-    peak = _velocity_peak(g, raw)
-    vtol = ROUNDOFF * peak
-    merged = np.empty(P, dtype=np.bool_)
     stri = False
     for k in range(N):
         kp = k - 1 if k > 0 else N - 1
@@ -217,15 +216,19 @@ def fill_tables(g, raw, D, sps):
         h = hg[k]
         back = not kink[g, k]
         ahead = not kink[g, kn]
+        inv_b = 2.0 / (hg[kp] + h)
+        inv_f = 2.0 / (h + hg[kn])
+        inv_c = 1.0 / (0.5 * hg[kp] + h + 0.5 * hg[kn])
         Bk = load[g, k]
         gmax = Bk if Bk > 0.0 else -Bk
         visc = 0.0
         slope_max = 0.0
+        peak = 1e-3  # the step's velocity scale
         for i in range(P):
             o = _CW * i
             mp, mm, vp, vm = mup[g, k, i], mum[g, k, i], cp[g, k, i], cm[g, k, i]
             sc = ps[g, k, i]
-            sig = _limited_slope(wm[kp, i], wm[k, i], wm[kn, i], hg[kp], h, hg[kn], back, ahead)
+            sig = _limited_slope(wm[kp, i], wm[k, i], wm[kn, i], inv_b, inv_c, inv_f, back, ahead)
             D[k, o + _W0] = wm[k, i] - 0.5 * h * sig
             D[k, o + _SIG] = sig
             D[k, o + _W1] = wm[k, i] + 0.5 * h * sig
@@ -238,9 +241,13 @@ def fill_tables(g, raw, D, sps):
             gmax += mp + mm
             visc += vp + vm
             slope_max = abs(sig) if abs(sig) > slope_max else slope_max
+            x = abs(wm[k, i]) + 0.5 * h * abs(sig)
+            peak = x if x > peak else peak
             sps[k, i] = sc * inv if psn[g, i] > 0 else 0.0
             stri = stri or sps[k, i] != 0.0
-        _merge_ties(k, D, P, vtol, merged)
+        vtol = ROUNDOFF * peak
+        if _has_ties(k, D, P, vtol):
+            _merge_ties(k, D, P, vtol)
         for r in range(R):
             o = _CW * P + 4 * r
             xa, xb, rp, rm = wa[g, k, r], wb[g, k, r], rmp[g, k, r], rmm[g, k, r]
@@ -653,8 +660,13 @@ def _arrive(v, s, k, D, P, R, q, a0, b0):
     _, sig, _ = _line(k, D, P, q)
     Ap, _, bp = _coeffs(v, s, k, D, P, R, q, 1, -1, 0, a0, b0)
     gp = Ap - bp * v
+    atol = D[k, _col(P, R, _ATOL)]
+    if gp + sig > atol:  # clearly forward: it cannot stick
+        return 1, gp + sig
     Am, _, bm = _coeffs(v, s, k, D, P, R, q, -1, -1, 0, a0, b0)
     gm = Am - bm * v
+    if gm + sig < -atol:
+        return -1, gm + sig
     if _sticks(k, D, P, R, q, gp, gm, sig):
         return 0, 0.0
     if gp + sig > 0.0:
