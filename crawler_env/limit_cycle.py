@@ -420,6 +420,7 @@ class ConvergenceReport:
 def _iterate(sampled: SampledCrawler, v0: np.ndarray, v_tol: float, max_periods: int) -> ConvergenceReport:
     """Iterate Phi from every v0 of one gait until the orbit settles (bounded by max_periods)."""
     m = v0.size
+    scale = float(sampled.velocity_scale[0])
     hist = [v0.copy()]
     v = v0.copy()
     done = np.zeros(m, dtype=bool)
@@ -430,7 +431,8 @@ def _iterate(sampled: SampledCrawler, v0: np.ndarray, v_tol: float, max_periods:
     for p in range(1, max_periods + 1):
         res = poincare_pairs(sampled, gait, v)
         g = res.v_end - v
-        exact = (g == 0.0) & (res.derivative == 0.0)
+        # a contact stuck on the way (Phi' = 0) and the orbit repeats to round-off: reached exactly
+        exact = (np.abs(g) <= K.ROUNDOFF * scale) & (res.derivative == 0.0)
         dist = np.abs(g) / np.maximum(1.0 - np.minimum(res.derivative, 1.0), 1e-6)
         new = ~done & (exact | (dist <= v_tol))
         finite[new] = exact[new]
@@ -443,7 +445,7 @@ def _iterate(sampled: SampledCrawler, v0: np.ndarray, v_tol: float, max_periods:
             break
     H = np.array(hist)
     limit = v
-    periods = np.argmax(np.abs(H - limit) <= np.where(finite, 0.0, 10 * v_tol), axis=0)
+    periods = np.argmax(np.abs(H - limit) <= np.where(finite, K.ROUNDOFF * scale, 10 * v_tol), axis=0)
     periods = np.where(done, periods, stop)
     return ConvergenceReport(v0, limit, vbar, periods, finite, done, np.full(m, -1))
 
