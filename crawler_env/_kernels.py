@@ -280,12 +280,14 @@ def build_tables(raw):
 
 
 @njit(cache=True, error_model="numpy")
-def _psi_eval(u, uu, vv, i, n):
-    """Value and slope of contact i's piecewise-linear table (uu, vv)[i, :n] at u (constant outside)."""
-    if u <= uu[i, 0]:
-        return vv[i, 0], 0.0
-    if u >= uu[i, n - 1]:
-        return vv[i, n - 1], 0.0
+def _psi_find(u, uu, i, n, vtol):
+    """Cell of contact i's Stribeck table (knots uu[i, :n]) holding slip u: -1 below the table, n - 1
+    above it, else j with uu[j] <= u < uu[j + 1]; and the knot u sits on (within vtol), or -1. On a
+    knot the cell is the one above it (``_psi_terms`` picks the side the motion takes)."""
+    if u < uu[i, 0] - vtol:
+        return -1, -1
+    if u > uu[i, n - 1] + vtol:
+        return n - 1, -1
     lo = 0
     hi = n - 1
     while hi - lo > 1:
@@ -294,21 +296,78 @@ def _psi_eval(u, uu, vv, i, n):
             lo = mid
         else:
             hi = mid
-    slope = (vv[i, hi] - vv[i, lo]) / (uu[i, hi] - uu[i, lo])
-    return vv[i, lo] + slope * (u - uu[i, lo]), slope
+    if u >= uu[i, hi]:
+        lo = hi
+    for q in (lo, lo + 1):
+        if q < n and abs(u - uu[i, q]) <= vtol:
+            return q, q
+    return lo, -1
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _psi_add(k, D, i, j, s, sc, uu, vv, n):
+    """Contact i's Stribeck term on cell j as (dA, dbeta, db) of G (see ``_coeffs``): affine in the slip,
+    so the flow stays in closed form; constant beyond the table."""
+    if j < 0:
+        return sc * vv[i, 0], 0.0, 0.0
+    if j >= n - 1:
+        return sc * vv[i, n - 1], 0.0, 0.0
+    o = _CW * i
+    m = (vv[i, j + 1] - vv[i, j]) / (uu[i, j + 1] - uu[i, j])
+    return sc * (vv[i, j] + m * (D[k, o + _W0] + D[k, o + _SIG] * s - uu[i, j])), sc * m * D[k, o + _SIG], -sc * m
 
 
 @njit(cache=True, error_model="numpy")
-def _psi_linear(v, k, D, sps, psu, psv, psn):
-    """The Stribeck part linearised at v (slips at mid-step), per unit mass: G gets a0 - b0 v from it."""
-    a0 = 0.0
-    b0 = 0.0
-    for i in range(sps.shape[1]):
-        if psn[i] > 0 and sps[k, i] != 0.0:
-            val, slope = _psi_eval(v + D[k, _CW * i + _WM], psu, psv, i, psn[i])
-            a0 += sps[k, i] * (val - slope * v)
-            b0 -= sps[k, i] * slope
-    return a0, b0
+def _psi_terms(v, s, k, D, P, R, z1, s1, z2, s2, S, vdot, A, beta, b):
+    """Add every Stribeck term to G = A + beta t - b v at (v, s), each on the table cell its slip is in
+    (recorded in S's ``cell`` and ``knot``). A slip on a knot takes the cell it moves into: G is
+    continuous there, so its value decides the rate (``vdot``, the barycentre's acceleration, when
+    it is prescribed, as while a contact sticks; NaN: G itself), or the side of a zero-slip breakpoint."""
+    _, sps, psu, psv, psn, cell, knot = S
+    vtol = D[k, _col(P, R, _VTOL)]
+    for i in range(P):
+        sc = sps[k, i]
+        knot[i] = -1
+        if sc == 0.0:
+            continue
+        o = _CW * i
+        n = psn[i]
+        j, q = _psi_find(v + D[k, o + _W0] + D[k, o + _SIG] * s, psu, i, n, vtol)
+        cell[i] = j
+        knot[i] = q
+        dA, dbeta, db = _psi_add(k, D, i, j, s, sc, psu, psv, n)
+        A += dA
+        beta += dbeta
+        b += db
+    gval = A - b * v
+    for i in range(P):
+        q = knot[i]
+        if q < 0:
+            continue
+        sig = D[k, _CW * i + _SIG]
+        if i == z1 and s1 != 0:
+            down = s1 < 0
+        elif i == z2 and s2 != 0:
+            down = s2 < 0
+        else:
+            down = ((vdot if vdot == vdot else gval) + sig) < 0.0
+        if down:
+            sc, n = sps[k, i], psn[i]
+            dA, dbeta, db = _psi_add(k, D, i, cell[i], s, sc, psu, psv, n)
+            uA, ubeta, ub = _psi_add(k, D, i, q - 1, s, sc, psu, psv, n)
+            A += uA - dA
+            beta += ubeta - dbeta
+            b += ub - db
+            cell[i] = q - 1
+    return A, beta, b
+
+
+@njit(cache=True, inline="always")
+def _psi_bounds(i, S):
+    """Knots bounding contact i's current Stribeck cell: (lower, upper) indices, -1 where there is none."""
+    _, _, _, _, psn, cell, _ = S
+    j = cell[i]
+    return (j if j >= 0 else -1), (j + 1 if j + 1 <= psn[i] - 1 else -1)
 
 
 @njit(cache=True, inline="always")
@@ -326,15 +385,17 @@ def _side(u, idx, z1, s1, z2, s2):
 
 
 @njit(cache=True, error_model="numpy")
-def _coeffs(v, s, k, D, P, R, z1, s1, z2, s2, a0, b0):
-    """G near (v, s) on step k: (A, beta, b) with G(v', s + t) = A + beta t - b v' while no slip changes sign.
+def _coeffs(v, s, k, D, P, R, z1, s1, z2, s2, S, vdot):
+    """G near (v, s) on step k: (A, beta, b) with G(v', s + t) = A + beta t - b v' while no slip changes sign
+    and no Stribeck slip leaves its table cell.
 
     Breakpoints are numbered: contact i, ramp r's lower end P + 2r, upper end P + 2r + 1; those v
-    sits on (z1, z2) take the sides s1, s2; ``a0 - b0 v`` is the linearised Stribeck part."""
+    sits on (z1, z2) take the sides s1, s2. ``S``: the Stribeck data (``_run``); ``vdot``: see
+    ``_psi_terms``."""
     L = _CW * P + 4 * R
-    A = D[k, L] + a0
+    A = D[k, L]
     beta = 0.0
-    b = b0
+    b = 0.0
     for i in range(P):
         o = _CW * i
         w0 = D[k, o + _W0]
@@ -359,6 +420,8 @@ def _coeffs(v, s, k, D, P, R, z1, s1, z2, s2, a0, b0):
             sl = (D[k, o + 3] + D[k, o + 2]) / (hi - lo)
             A += D[k, o + 3] + sl * lo
             b += sl
+    if S[0]:
+        return _psi_terms(v, s, k, D, P, R, z1, s1, z2, s2, S, vdot, A, beta, b)
     return A, beta, b
 
 
@@ -470,22 +533,22 @@ def _sticks(k, D, P, R, c, gp, gm, sig):
 
 
 @njit(cache=True, error_model="numpy")
-def _holds(v, s, k, D, P, R, c, j, sj, a0, b0):
+def _holds(v, s, k, D, P, R, c, j, sj, S):
     """Whether breakpoint c can stick at (v, s) (breakpoint j, also at zero slip, on side sj)."""
-    Ap, _, bp = _coeffs(v, s, k, D, P, R, c, 1, j, sj, a0, b0)
-    Am, _, bm = _coeffs(v, s, k, D, P, R, c, -1, j, sj, a0, b0)
     _, sig, _ = _line(k, D, P, c)
+    Ap, _, bp = _coeffs(v, s, k, D, P, R, c, 1, j, sj, S, -sig)
+    Am, _, bm = _coeffs(v, s, k, D, P, R, c, -1, j, sj, S, -sig)
     return _sticks(k, D, P, R, c, Ap - bp * v, Am - bm * v, sig)
 
 
 @njit(cache=True, error_model="numpy")
-def _step(v, k, kp, D, P, R, c, a0, b0, a0c, b0c, max_events):
+def _step(v, k, kp, D, P, R, c, S, max_events):
     """One step (its length h is in the table) from velocity v (kp: the previous step, periodically).
 
-    ``c``: the contact stuck at the end of step kp (or -1); ``a0 - b0 v``: the Stribeck part
-    linearised at v, and ``a0c, b0c`` at the stuck contact's zero-slip velocity.
+    ``c``: the contact stuck at the end of step kp (or -1); ``S``: the Stribeck data (``_run``).
     Free flight between events is ``v' = A + beta t - b v`` in closed form; an event is a
-    contact's slip reaching zero (its zero-slip velocity moves with the shape) or a ramp end.
+    contact's slip reaching zero (its zero-slip velocity moves with the shape), a ramp end, or a
+    Stribeck slip reaching a knot of its table (G continuous: only its slope changes there).
     At an event the contact passes (saltation ratio of the slip rates), or sticks: then
     ``v = -w_c(t)`` until another breakpoint crosses it or (viscous laws) the friction can no
     longer hold it; a crossing contact may take the stick over.
@@ -509,11 +572,10 @@ def _step(v, k, kp, D, P, R, c, a0, b0, a0c, b0c, max_events):
         jump = D[k, o + _W0] - D[kp, o + _W1]
         vc = -D[k, o + _W0]
         small = (jump if jump > 0.0 else -jump) <= h * D[k, _col(P, R, _GMAX)] and D[k, _col(P, R, _KINK)] == 0.0
-        if small and _holds(vc, 0.0, k, D, P, R, c, -1, 0, a0c, b0c):
+        if small and _holds(vc, 0.0, k, D, P, R, c, -1, 0, S):
             stuck = c
             v = vc
             d = 0.0
-            a0, b0 = a0c, b0c
     if stuck < 0:
         # a step may start exactly at a zero-slip velocity (where the last one stuck): decide there
         for q in range(P + 2 * R):
@@ -527,7 +589,7 @@ def _step(v, k, kp, D, P, R, c, a0, b0, a0c, b0c, max_events):
                 hit = D[k, mu] + D[k, mu + 1] > 0.0 and abs(v - zero) <= vtol
             if hit:
                 v = zero
-                s1, _ = _arrive(v, 0.0, k, D, P, R, q, a0, b0)
+                s1, _ = _arrive(v, 0.0, k, D, P, R, q, S)
                 if s1 == 0:
                     stuck = q
                     d = 0.0
@@ -537,8 +599,8 @@ def _step(v, k, kp, D, P, R, c, a0, b0, a0c, b0c, max_events):
     for _ in range(max_events):
         if stuck >= 0:
             w0c, sc, w1c = _line(k, D, P, stuck)
-            Ap, bep, bp = _coeffs(v, s, k, D, P, R, stuck, 1, z2, s2, a0, b0)
-            Am, bem, bm = _coeffs(v, s, k, D, P, R, stuck, -1, z2, s2, a0, b0)
+            Ap, bep, bp = _coeffs(v, s, k, D, P, R, stuck, 1, z2, s2, S, -sc)
+            Am, bem, bm = _coeffs(v, s, k, D, P, R, stuck, -1, z2, s2, S, -sc)
             gp = Ap - bp * v
             gm = Am - bm * v
             r = -sc
@@ -573,6 +635,19 @@ def _step(v, k, kp, D, P, R, c, a0, b0, a0c, b0c, max_events):
                         t = (v - D[k, end]) / sc
                         if 0.0 < t < t_ev:
                             t_ev, ev = t, q
+            if S[0]:
+                # other Stribeck slips move linearly along v = -w_c(t): the next knot they reach
+                for j in range(P):
+                    rate = D[k, _CW * j + _SIG] - sc
+                    if j == stuck or S[1][k, j] == 0.0 or rate == 0.0:
+                        continue
+                    u = v + D[k, _CW * j + _W0] + D[k, _CW * j + _SIG] * s
+                    lo, up = _psi_bounds(j, S)
+                    for side, q in ((0, lo), (1, up)):
+                        if q >= 0 and S[6][j] != q and not (D[k, _CW * j + _BP] != 0.0 and abs(S[2][j, q]) <= vtol):
+                            t = (S[2][j, q] - u) / rate
+                            if 0.0 < t < t_ev:
+                                t_ev, ev = t, P + 2 * R + 2 * j + side
             x -= (w0c + sc * (s + 0.5 * t_ev)) * t_ev
             if ev == -1:
                 return -w1c, x, 0.0, STATUS_OK
@@ -583,14 +658,16 @@ def _step(v, k, kp, D, P, R, c, a0, b0, a0c, b0c, max_events):
                 z1, s1 = stuck, (1 if ev == -2 else -1)
                 stuck = -1
                 continue
+            if ev >= P + 2 * R:  # a Stribeck knot: G continuous, only its slope changes
+                continue
             if ev >= P:  # a ramp end: G stays continuous, only its slope changes
                 z2, s2 = ev, (1 if -sc > 0.0 else -1)
                 continue
             dj = 1 if D[k, _CW * ev + _SIG] > sc else -1  # ev's side if v keeps following the stuck one
-            if _holds(v, s, k, D, P, R, stuck, ev, dj, a0, b0):
+            if _holds(v, s, k, D, P, R, stuck, ev, dj, S):
                 z2, s2 = ev, dj
                 continue
-            if _holds(v, s, k, D, P, R, ev, stuck, -dj, a0, b0):
+            if _holds(v, s, k, D, P, R, ev, stuck, -dj, S):
                 z2, s2 = stuck, -dj
                 stuck = ev
                 continue
@@ -601,14 +678,14 @@ def _step(v, k, kp, D, P, R, c, a0, b0, a0c, b0c, max_events):
             sb = D[k, _CW * z2 + _SIG]
             s1, s2 = 1, 1
             for sa_side, sb_side in ((1, 1), (-1, -1), (1, -1), (-1, 1)):
-                A, _, b = _coeffs(v, s, k, D, P, R, z1, sa_side, z2, sb_side, a0, b0)
+                A, _, b = _coeffs(v, s, k, D, P, R, z1, sa_side, z2, sb_side, S, np.nan)
                 gg = A - b * v
                 if (gg + sa) * sa_side > 0.0 and (gg + sb) * sb_side > 0.0:
                     s1, s2 = sa_side, sb_side
                     break
             continue
         # free flight
-        A, beta, b = _coeffs(v, s, k, D, P, R, z1, s1, z2, s2, a0, b0)
+        A, beta, b = _coeffs(v, s, k, D, P, R, z1, s1, z2, s2, S, np.nan)
         g = A - b * v
         t_ev = h - s
         ev = -1
@@ -626,10 +703,34 @@ def _step(v, k, kp, D, P, R, c, a0, b0, a0c, b0c, max_events):
                 t = _next_root(v - D[k, end], g, beta, b, 0.0, t_ev, q == z1 or q == z2)
                 if t < t_ev:
                     t_ev, ev = t, q
+        if S[0]:
+            for i in range(P):
+                if S[1][k, i] == 0.0:
+                    continue
+                o = _CW * i
+                lo, up = _psi_bounds(i, S)
+                for side, q in ((0, lo), (1, up)):
+                    # a knot at zero slip of a breakpoint is that breakpoint's event (it may stick)
+                    if q >= 0 and not (D[k, o + _BP] != 0.0 and abs(S[2][i, q]) <= vtol):
+                        on = S[6][i] == q
+                        fc = 0.0 if on else v + D[k, o + _W0] + D[k, o + _SIG] * s - S[2][i, q]
+                        t = _next_root(fc, g, beta, b, D[k, o + _SIG], t_ev, on)
+                        if t < t_ev:
+                            t_ev, ev = t, P + 2 * R + 2 * i + side
         e, p1, p2, p3 = _flow_coefficients(b, t_ev)
         x += v * t_ev + g * p2 + beta * p3
         if ev == -1:
             return v + g * p1 + beta * p2, x, d * e, STATUS_OK
+        if ev >= P + 2 * R:  # a Stribeck knot: lands exactly on it, no saltation (G continuous)
+            i = (ev - P - 2 * R) // 2
+            lo, up = _psi_bounds(i, S)
+            s += t_ev
+            o = _CW * i
+            v = S[2][i, up if (ev - P - 2 * R) % 2 else lo] - (D[k, o + _W0] + D[k, o + _SIG] * s)
+            d *= e
+            z1 = -1
+            z2 = -1
+            continue
         if ev < P:
             sig = D[k, _CW * ev + _SIG]
             rel = g * e + beta * p1 + sig  # slip rate on arrival
@@ -642,7 +743,7 @@ def _step(v, k, kp, D, P, R, c, a0, b0, a0c, b0c, max_events):
             v = D[k, _ramp_cols(P, ev)[0]]
         d *= e
         z2 = -1
-        s1, after = _arrive(v, s, k, D, P, R, ev, a0, b0)
+        s1, after = _arrive(v, s, k, D, P, R, ev, S)
         if s1 == 0:
             stuck, z1 = ev, -1
             d = 0.0
@@ -654,16 +755,16 @@ def _step(v, k, kp, D, P, R, c, a0, b0, a0c, b0c, max_events):
 
 
 @njit(cache=True, error_model="numpy")
-def _arrive(v, s, k, D, P, R, q, a0, b0):
+def _arrive(v, s, k, D, P, R, q, S):
     """At breakpoint q's zero-slip velocity v at time s: the side the motion leaves to (+1, -1), or 0
     when it sticks (G jumps across -w_q' there and the friction holds it), and the slip rate after."""
     _, sig, _ = _line(k, D, P, q)
-    Ap, _, bp = _coeffs(v, s, k, D, P, R, q, 1, -1, 0, a0, b0)
+    Ap, _, bp = _coeffs(v, s, k, D, P, R, q, 1, -1, 0, S, np.nan)
     gp = Ap - bp * v
     atol = D[k, _col(P, R, _ATOL)]
     if gp + sig > atol:  # clearly forward: it cannot stick
         return 1, gp + sig
-    Am, _, bm = _coeffs(v, s, k, D, P, R, q, -1, -1, 0, a0, b0)
+    Am, _, bm = _coeffs(v, s, k, D, P, R, q, -1, -1, 0, S, np.nan)
     gm = Am - bm * v
     if gm + sig < -atol:
         return -1, gm + sig
@@ -696,21 +797,18 @@ def _run(v, periods, D, stri, sps, psu, psv, psn, rec, mode):
     P, R = _dims(D, sps)
     n = D.shape[0]
     max_events = 4 * (P + 2 * R) + 8
+    if stri:
+        for i in range(P):
+            max_events += 4 * psn[i]  # a slip may sweep a whole table within a step
+    # Stribeck data: the cell and knot of each slip, rewritten by every _coeffs call
+    S = (stri, sps, psu, psv, psn, np.zeros(P, dtype=np.int64), np.full(P, -1, dtype=np.int64))
     x = 0.0
     d = 1.0
     for q in range(periods):
         for k in range(n):
             kp = k - 1 if k > 0 else n - 1
             c = _stuck_contact(v, kp, D, P)
-            a0 = 0.0
-            b0 = 0.0
-            a0c = 0.0
-            b0c = 0.0
-            if stri:
-                a0, b0 = _psi_linear(v, k, D, sps, psu, psv, psn)
-                if c >= 0:
-                    a0c, b0c = _psi_linear(-D[k, _CW * c + _W0], k, D, sps, psu, psv, psn)
-            v, dx, dk, status = _step(v, k, kp, D, P, R, c, a0, b0, a0c, b0c, max_events)
+            v, dx, dk, status = _step(v, k, kp, D, P, R, c, S, max_events)
             if status != STATUS_OK:
                 return v, x, d, status
             x += dx
