@@ -362,7 +362,7 @@ def _psi_terms(v, s, k, D, P, R, z1, s1, z2, s2, S, vdot, A, beta, b):
     return A, beta, b
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _psi_bounds(i, S):
     """Knots bounding contact i's current Stribeck cell: (lower, upper) indices, -1 where there is none."""
     _, _, _, _, psn, cell, _ = S
@@ -385,13 +385,12 @@ def _side(u, idx, z1, s1, z2, s2):
 
 
 @njit(cache=True, error_model="numpy")
-def _coeffs(v, s, k, D, P, R, z1, s1, z2, s2, S, vdot):
-    """G near (v, s) on step k: (A, beta, b) with G(v', s + t) = A + beta t - b v' while no slip changes sign
-    and no Stribeck slip leaves its table cell.
+def _coeffs(v, s, k, D, P, R, z1, s1, z2, s2):
+    """G without its Stribeck terms near (v, s) on step k: (A, beta, b) with G(v', s + t) = A + beta t - b v'
+    while no slip changes sign.
 
     Breakpoints are numbered: contact i, ramp r's lower end P + 2r, upper end P + 2r + 1; those v
-    sits on (z1, z2) take the sides s1, s2. ``S``: the Stribeck data (``_run``); ``vdot``: see
-    ``_psi_terms``."""
+    sits on (z1, z2) take the sides s1, s2."""
     L = _CW * P + 4 * R
     A = D[k, L]
     beta = 0.0
@@ -420,7 +419,15 @@ def _coeffs(v, s, k, D, P, R, z1, s1, z2, s2, S, vdot):
             sl = (D[k, o + 3] + D[k, o + 2]) / (hi - lo)
             A += D[k, o + 3] + sl * lo
             b += sl
-    if S[0]:
+    return A, beta, b
+
+
+@njit(cache=True, error_model="numpy")
+def _G(v, s, k, D, P, R, z1, s1, z2, s2, S, vdot):
+    """G near (v, s) as ``_coeffs``, Stribeck terms included (while no Stribeck slip leaves its table
+    cell). ``S``: the Stribeck data (``_run``); ``vdot``: see ``_psi_terms``."""
+    A, beta, b = _coeffs(v, s, k, D, P, R, z1, s1, z2, s2)
+    if S is not None:
         return _psi_terms(v, s, k, D, P, R, z1, s1, z2, s2, S, vdot, A, beta, b)
     return A, beta, b
 
@@ -536,8 +543,8 @@ def _sticks(k, D, P, R, c, gp, gm, sig):
 def _holds(v, s, k, D, P, R, c, j, sj, S):
     """Whether breakpoint c can stick at (v, s) (breakpoint j, also at zero slip, on side sj)."""
     _, sig, _ = _line(k, D, P, c)
-    Ap, _, bp = _coeffs(v, s, k, D, P, R, c, 1, j, sj, S, -sig)
-    Am, _, bm = _coeffs(v, s, k, D, P, R, c, -1, j, sj, S, -sig)
+    Ap, _, bp = _G(v, s, k, D, P, R, c, 1, j, sj, S, -sig)
+    Am, _, bm = _G(v, s, k, D, P, R, c, -1, j, sj, S, -sig)
     return _sticks(k, D, P, R, c, Ap - bp * v, Am - bm * v, sig)
 
 
@@ -599,8 +606,8 @@ def _step(v, k, kp, D, P, R, c, S, max_events):
     for _ in range(max_events):
         if stuck >= 0:
             w0c, sc, w1c = _line(k, D, P, stuck)
-            Ap, bep, bp = _coeffs(v, s, k, D, P, R, stuck, 1, z2, s2, S, -sc)
-            Am, bem, bm = _coeffs(v, s, k, D, P, R, stuck, -1, z2, s2, S, -sc)
+            Ap, bep, bp = _G(v, s, k, D, P, R, stuck, 1, z2, s2, S, -sc)
+            Am, bem, bm = _G(v, s, k, D, P, R, stuck, -1, z2, s2, S, -sc)
             gp = Ap - bp * v
             gm = Am - bm * v
             r = -sc
@@ -635,7 +642,7 @@ def _step(v, k, kp, D, P, R, c, S, max_events):
                         t = (v - D[k, end]) / sc
                         if 0.0 < t < t_ev:
                             t_ev, ev = t, q
-            if S[0]:
+            if S is not None:
                 # other Stribeck slips move linearly along v = -w_c(t): the next knot they reach
                 for j in range(P):
                     rate = D[k, _CW * j + _SIG] - sc
@@ -678,14 +685,14 @@ def _step(v, k, kp, D, P, R, c, S, max_events):
             sb = D[k, _CW * z2 + _SIG]
             s1, s2 = 1, 1
             for sa_side, sb_side in ((1, 1), (-1, -1), (1, -1), (-1, 1)):
-                A, _, b = _coeffs(v, s, k, D, P, R, z1, sa_side, z2, sb_side, S, np.nan)
+                A, _, b = _G(v, s, k, D, P, R, z1, sa_side, z2, sb_side, S, np.nan)
                 gg = A - b * v
                 if (gg + sa) * sa_side > 0.0 and (gg + sb) * sb_side > 0.0:
                     s1, s2 = sa_side, sb_side
                     break
             continue
         # free flight
-        A, beta, b = _coeffs(v, s, k, D, P, R, z1, s1, z2, s2, S, np.nan)
+        A, beta, b = _G(v, s, k, D, P, R, z1, s1, z2, s2, S, np.nan)
         g = A - b * v
         t_ev = h - s
         ev = -1
@@ -703,7 +710,7 @@ def _step(v, k, kp, D, P, R, c, S, max_events):
                 t = _next_root(v - D[k, end], g, beta, b, 0.0, t_ev, q == z1 or q == z2)
                 if t < t_ev:
                     t_ev, ev = t, q
-        if S[0]:
+        if S is not None:
             for i in range(P):
                 if S[1][k, i] == 0.0:
                     continue
@@ -722,11 +729,12 @@ def _step(v, k, kp, D, P, R, c, S, max_events):
         if ev == -1:
             return v + g * p1 + beta * p2, x, d * e, STATUS_OK
         if ev >= P + 2 * R:  # a Stribeck knot: lands exactly on it, no saltation (G continuous)
-            i = (ev - P - 2 * R) // 2
-            lo, up = _psi_bounds(i, S)
-            s += t_ev
-            o = _CW * i
-            v = S[2][i, up if (ev - P - 2 * R) % 2 else lo] - (D[k, o + _W0] + D[k, o + _SIG] * s)
+            if S is not None:
+                i = (ev - P - 2 * R) // 2
+                lo, up = _psi_bounds(i, S)
+                s += t_ev
+                o = _CW * i
+                v = S[2][i, up if (ev - P - 2 * R) % 2 else lo] - (D[k, o + _W0] + D[k, o + _SIG] * s)
             d *= e
             z1 = -1
             z2 = -1
@@ -759,12 +767,12 @@ def _arrive(v, s, k, D, P, R, q, S):
     """At breakpoint q's zero-slip velocity v at time s: the side the motion leaves to (+1, -1), or 0
     when it sticks (G jumps across -w_q' there and the friction holds it), and the slip rate after."""
     _, sig, _ = _line(k, D, P, q)
-    Ap, _, bp = _coeffs(v, s, k, D, P, R, q, 1, -1, 0, S, np.nan)
+    Ap, _, bp = _G(v, s, k, D, P, R, q, 1, -1, 0, S, np.nan)
     gp = Ap - bp * v
     atol = D[k, _col(P, R, _ATOL)]
     if gp + sig > atol:  # clearly forward: it cannot stick
         return 1, gp + sig
-    Am, _, bm = _coeffs(v, s, k, D, P, R, q, -1, -1, 0, S, np.nan)
+    Am, _, bm = _G(v, s, k, D, P, R, q, -1, -1, 0, S, np.nan)
     gm = Am - bm * v
     if gm + sig < -atol:
         return -1, gm + sig
@@ -800,7 +808,8 @@ def _run(v, periods, D, stri, sps, psu, psv, psn, rec, mode):
     if stri:
         for i in range(P):
             max_events += 4 * psn[i]  # a slip may sweep a whole table within a step
-    # Stribeck data: the cell and knot of each slip, rewritten by every _coeffs call
+    # Stribeck data: the cell and knot of each slip, rewritten by every _G call; None (a compile-time
+    # branch: the dry path is compiled without any of it) when the gait has no Stribeck part
     S = (stri, sps, psu, psv, psn, np.zeros(P, dtype=np.int64), np.full(P, -1, dtype=np.int64))
     x = 0.0
     d = 1.0
@@ -808,7 +817,10 @@ def _run(v, periods, D, stri, sps, psu, psv, psn, rec, mode):
         for k in range(n):
             kp = k - 1 if k > 0 else n - 1
             c = _stuck_contact(v, kp, D, P)
-            v, dx, dk, status = _step(v, k, kp, D, P, R, c, S, max_events)
+            if stri:
+                v, dx, dk, status = _step(v, k, kp, D, P, R, c, S, max_events)
+            else:
+                v, dx, dk, status = _step(v, k, kp, D, P, R, c, None, max_events)
             if status != STATUS_OK:
                 return v, x, d, status
             x += dx
@@ -842,6 +854,62 @@ def period_map_batch(gait, v0, D, stri, sps, psu, psv, psn):
         g = gait[j]
         vT[j], dx[j], dv[j], st[j] = _run(v0[j], 1, D[g], stri[g], sps[g], psu[g], psv[g], psn[g], none, MODE_PLAIN)
     return vT, dx, dv, st
+
+
+@njit(cache=True, error_model="numpy")
+def iterate_orbits(v0, v_tol, zero_tol, max_periods, accelerate, D, stri, sps, psu, psv, psn):
+    """Iterate the Poincare map of one gait from every v0 until each orbit settles.
+
+    An orbit settles when ``|Phi(v) - v| / (1 - Phi'(v)) <= v_tol`` (the distance to the fixed
+    point the local linear model predicts), or exactly, when a contact stuck on the way
+    (``Phi' = 0``) and ``|Phi(v) - v| <= zero_tol``. With ``accelerate``, an orbit whose last two
+    periods show the same contraction (``Phi'`` within 1% of ``1 - Phi'``, same direction) jumps
+    9/10 of the way to the predicted fixed point; a jump that crosses it is undone (the plain
+    orbit goes on, unaccelerated), so the orbit approaches its limit from the side it came from.
+    Returns v at the start of each period, shape (m, max_periods + 1) (NaN after settling; with
+    ``accelerate`` the jumps are in it), the limit, the displacement over the last period, the
+    periods used, whether settled exactly, whether settled, and the status.
+    """
+    m = v0.shape[0]
+    hist = np.full((m, max_periods + 1), np.nan)
+    limit = np.empty(m)
+    disp = np.full(m, np.nan)
+    used = np.full(m, max_periods, dtype=np.int64)
+    exact = np.zeros(m, dtype=np.bool_)
+    done = np.zeros(m, dtype=np.bool_)
+    none = np.empty((3, 0))
+    for j in range(m):
+        v = v0[j]
+        hist[j, 0] = v
+        d_prev = np.nan
+        g_prev = 0.0
+        fast = accelerate
+        for p in range(1, max_periods + 1):
+            vT, dx, d, st = _run(v, 1, D, stri, sps, psu, psv, psn, none, MODE_PLAIN)
+            if st != STATUS_OK:
+                return hist, limit, disp, used, exact, done, st
+            g = vT - v
+            settled = d == 0.0 and abs(g) <= zero_tol
+            if settled or abs(g) / max(1.0 - min(d, 1.0), 1e-6) <= v_tol:
+                limit[j], disp[j], used[j], exact[j], done[j] = v, dx, p, settled, True
+                break
+            nxt = vT
+            if fast and d < 1.0 and g * g_prev > 0.0 and abs(d - d_prev) <= 0.01 * (1.0 - d):
+                jump = v + 0.9 * g / (1.0 - d)
+                vJ, _, _, st = _run(jump, 1, D, stri, sps, psu, psv, psn, none, MODE_PLAIN)
+                if st != STATUS_OK:
+                    return hist, limit, disp, used, exact, done, st
+                if (vJ - jump) * g > 0.0:
+                    nxt = jump
+                else:
+                    fast = False
+            d_prev = d
+            g_prev = g
+            v = nxt
+            hist[j, p] = v
+        if not done[j]:
+            limit[j] = v
+    return hist, limit, disp, used, exact, done, STATUS_OK
 
 
 @njit(cache=True, error_model="numpy")

@@ -179,12 +179,14 @@ def bingham(mu: ScheduleLike, c: ScheduleLike) -> FrictionLaw:
     return FrictionLaw(mu_plus=mu, mu_minus=mu, c_plus=c, c_minus=c)
 
 
-def stribeck(mu_static: float, mu_kinetic: float, v_stribeck: float, c: ScheduleLike = 0.0, knots: int = 4001) -> FrictionLaw:
+def stribeck(mu_static: float, mu_kinetic: float, v_stribeck: float, c: ScheduleLike = 0.0, knots: int = 257) -> FrictionLaw:
     """Stribeck friction: static level ``mu_static`` at rest, decaying to ``mu_kinetic``.
 
     ``F(u) = -sign(u) (mu_k + (mu_s - mu_k) exp(-(u / v_s)^2)) - c u``, written as dry
     friction ``mu_s`` plus ``psi(u) = sign(u) (mu_s - mu_k) (1 - exp(-(u / v_s)^2))``,
-    tabulated on ``[-8 v_s, 8 v_s]``.
+    tabulated on ``knots`` points of ``[-4 v_s, 4 v_s]`` (the solver integrates the table
+    exactly, a knot is an event: 257 knots keep ``psi`` within 2.5e-4 of the drop
+    ``mu_s - mu_k``; beyond the table ``psi`` is constant, off by ``exp(-16)`` of it).
     """
     if not (np.isfinite(mu_static) and np.isfinite(mu_kinetic) and 0 <= mu_kinetic <= mu_static):
         raise ValueError("stribeck needs finite 0 <= mu_kinetic <= mu_static")
@@ -192,7 +194,7 @@ def stribeck(mu_static: float, mu_kinetic: float, v_stribeck: float, c: Schedule
         raise ValueError(f"v_stribeck must be positive, got {v_stribeck!r}")
     delta = mu_static - mu_kinetic
     table = StribeckTable.from_function(
-        lambda u: np.sign(u) * delta * (1.0 - np.exp(-((u / v_stribeck) ** 2))), -8 * v_stribeck, 8 * v_stribeck, knots
+        lambda u: np.sign(u) * delta * (1.0 - np.exp(-((u / v_stribeck) ** 2))), -4 * v_stribeck, 4 * v_stribeck, knots
     )
     return FrictionLaw(mu_plus=mu_static, mu_minus=mu_static, c_plus=c, c_minus=c, psi=table)
 

@@ -23,7 +23,7 @@ import numpy as np
 from . import _kernels as K
 from .models import DEFAULT_STEPS, ContinuousCrawler, DiscreteCrawler
 from .sampled import SampledCrawler
-from .solver import CrawlerLike, as_sampled, poincare_pairs, simulate
+from .solver import CrawlerLike, SolverError, as_sampled, poincare_pairs, simulate
 
 __all__ = [
     "Tolerances",
@@ -417,37 +417,26 @@ class ConvergenceReport:
         return bool(np.all(self.converged))
 
 
-def _iterate(sampled: SampledCrawler, v0: np.ndarray, v_tol: float, max_periods: int) -> ConvergenceReport:
-    """Iterate Phi from every v0 of one gait until the orbit settles (bounded by max_periods)."""
-    m = v0.size
+def _iterate(
+    sampled: SampledCrawler, v0: np.ndarray, v_tol: float, max_periods: int, accelerate: bool = False
+) -> ConvergenceReport:
+    """Iterate Phi from every v0 of one gait until the orbit settles (``_kernels.iterate_orbits``, compiled).
+
+    Without ``accelerate`` these are the true orbits and ``periods`` says how fast each gets
+    within tolerance of its limit (exactly on it when reached in finite time)."""
     scale = float(sampled.velocity_scale[0])
-    hist = [v0.copy()]
-    v = v0.copy()
-    done = np.zeros(m, dtype=bool)
-    finite = np.zeros(m, dtype=bool)
-    vbar = np.full(m, np.nan)
-    stop = np.full(m, max_periods)
-    gait = np.zeros(m, dtype=np.int64)
-    for p in range(1, max_periods + 1):
-        res = poincare_pairs(sampled, gait, v)
-        g = res.v_end - v
-        # a contact stuck on the way (Phi' = 0) and the orbit repeats to round-off: reached exactly
-        exact = (np.abs(g) <= K.ROUNDOFF * scale) & (res.derivative == 0.0)
-        dist = np.abs(g) / np.maximum(1.0 - np.minimum(res.derivative, 1.0), 1e-6)
-        new = ~done & (exact | (dist <= v_tol))
-        finite[new] = exact[new]
-        vbar[new] = res.displacement[new] / sampled.period[0]
-        stop[new] = p
-        done |= new
-        v = np.where(done, v, res.v_end)
-        hist.append(v.copy())
-        if done.all():
-            break
-    H = np.array(hist)
-    limit = v
-    periods = np.argmax(np.abs(H - limit) <= np.where(finite, K.ROUNDOFF * scale, 10 * v_tol), axis=0)
-    periods = np.where(done, periods, stop)
-    return ConvergenceReport(v0, limit, vbar, periods, finite, done, np.full(m, -1))
+    v0 = np.ascontiguousarray(v0, dtype=float)
+    args = sampled.gait(0)
+    H, limit, disp, used, finite, done, st = K.iterate_orbits(v0, v_tol, K.ROUNDOFF * scale, int(max_periods), accelerate, *args)
+    if st != K.STATUS_OK:
+        raise SolverError("event bound exceeded in a step: the sampled data are not finite")
+    vbar = disp / sampled.period[0]
+    if accelerate:
+        periods = used
+    else:
+        close = np.abs(H - limit[:, None]) <= np.where(finite, K.ROUNDOFF * scale, 10 * v_tol)[:, None]
+        periods = np.where(done, np.argmax(close, axis=1), used)
+    return ConvergenceReport(v0, limit, vbar, periods, finite, done, np.full(v0.size, -1))
 
 
 def converge(
@@ -484,11 +473,11 @@ def converge(
 def _non_monotone(one: SampledCrawler, lo: float, hi: float, scale: float, tol: Tolerances, probes: int = 17) -> LimitCycle:
     """Attractor and every cycle of a non-monotone (Stribeck) law by iteration from probes."""
     v_tol = tol.residual * scale
-    ends = _iterate(one, np.array([lo, hi]), v_tol, tol.max_periods)
+    ends = _iterate(one, np.array([lo, hi]), v_tol, tol.max_periods, accelerate=True)
     alpha, beta = (float(x) for x in ends.limit)
     inner = np.linspace(alpha, beta, probes + 2)[1:-1] if beta - alpha > tol.width * scale else np.array([])
     starts = np.concatenate([[lo, hi], inner])
-    rep = _iterate(one, starts, v_tol, tol.max_periods) if inner.size else ends
+    rep = _iterate(one, starts, v_tol, tol.max_periods, accelerate=True) if inner.size else ends
     cycles_v: list[float] = []
     cycles_bar: list[float] = []
     label = np.empty(starts.size, dtype=int)
@@ -505,7 +494,7 @@ def _non_monotone(one: SampledCrawler, lo: float, hi: float, scale: float, tol: 
         above = np.any((starts > v) & (label == c))
         stab = "stable" if below and above else ("semistable" if below or above else "unstable")
         cycles.append(Cycle(v, vb, stab))
-    rest = _iterate(one, np.array([0.0]), v_tol, tol.max_periods)
+    rest = _iterate(one, np.array([0.0]), v_tol, tol.max_periods, accelerate=True)
     unique = len(cycles) == 1 and beta - alpha <= tol.width * scale
     ok = bool(rep.all_converged and rest.converged[0])
     basins = tuple((float(s), int(lab)) for s, lab in sorted(zip(starts, label)))

@@ -175,7 +175,10 @@ def _validate(s: SampledCrawler) -> None:
         arr = getattr(s, f.name)
         if not isinstance(arr, np.ndarray):
             raise ValueError(f"SampledCrawler.{f.name} must be a numpy array, got {type(arr).__name__}")
-        if f.name not in ("psi_n", "kink") and (arr.dtype != np.float64 or not np.all(np.isfinite(arr))):
+        # a sum is finite only if every entry is (the exact test only where it overflowed)
+        if f.name not in ("psi_n", "kink") and (
+            arr.dtype != np.float64 or (not np.isfinite(arr.sum()) and not np.all(np.isfinite(arr)))
+        ):
             raise ValueError(f"SampledCrawler.{f.name} must be finite float64 values")
     G = s.period.shape[0] if s.period.ndim == 1 else -1
     if G < 1 or s.w.ndim != 3 or s.w.shape[0] != G:
@@ -201,18 +204,20 @@ def _validate(s: SampledCrawler) -> None:
         raise ValueError(f"SampledCrawler: N >= 4 steps and z of shape (G, N + 1, Q) needed, got w {s.w.shape}, z {s.z.shape}")
     if s.kink.dtype != np.bool_ or s.psi_n.dtype != np.int64:
         raise ValueError("SampledCrawler.kink must be bool and psi_n int64")
-    if np.any(s.mass <= 0) or np.any(s.period <= 0) or np.any(s.h <= 0):
+    if s.mass.min() <= 0 or s.period.min() <= 0 or s.h.min() <= 0:
         raise ValueError("SampledCrawler: masses, periods and steps must be positive")
-    if not np.allclose(s.h.sum(axis=1), s.period, rtol=1e-9, atol=0.0):
+    if np.max(np.abs(s.h.sum(axis=1) - s.period) / s.period) > 1e-9:
         raise ValueError("SampledCrawler: the steps of each gait must add up to its period")
     for name in ("mu_plus", "mu_minus", "c_plus", "c_minus", "ramp_mu_plus", "ramp_mu_minus"):
-        if np.any(getattr(s, name) < 0):
+        arr = getattr(s, name)
+        if arr.size and arr.min() < 0:
             raise ValueError(f"SampledCrawler.{name} must be non-negative")
-    if np.any(s.psi_n < 0) or np.any(s.psi_n > L) or np.any(s.psi_n == 1):
+    if s.psi_n.size and (s.psi_n.min() < 0 or s.psi_n.max() > L or np.any(s.psi_n == 1)):
         raise ValueError(f"SampledCrawler.psi_n must be 0 or between 2 and {L}")
-    used = np.arange(L)[None, None, 1:] < s.psi_n[:, :, None]
-    if np.any(used & (np.diff(s.psi_u, axis=2) <= 0)):
-        raise ValueError("SampledCrawler.psi_u must increase strictly over the used knots")
+    if s.psi_n.size and s.psi_n.max() > 0:
+        used = np.arange(L)[None, None, 1:] < s.psi_n[:, :, None]
+        if np.any(used & (np.diff(s.psi_u, axis=2) <= 0)):
+            raise ValueError("SampledCrawler.psi_u must increase strictly over the used knots")
 
 
 def build_sampled(
