@@ -857,7 +857,7 @@ def period_map_batch(gait, v0, D, stri, sps, psu, psv, psn):
 
 
 @njit(cache=True, error_model="numpy")
-def iterate_orbits(v0, v_tol, zero_tol, max_periods, accelerate, D, stri, sps, psu, psv, psn):
+def iterate_orbits(v0, v_lo, v_hi, v_tol, zero_tol, max_periods, accelerate, D, stri, sps, psu, psv, psn):
     """Iterate the Poincare map of one gait from every v0 until each orbit settles.
 
     An orbit settles when ``|Phi(v) - v| / (1 - Phi'(v)) <= v_tol`` (the distance to the fixed
@@ -868,7 +868,9 @@ def iterate_orbits(v0, v_tol, zero_tol, max_periods, accelerate, D, stri, sps, p
     orbit goes on, unaccelerated), so the orbit approaches its limit from the side it came from.
     Returns v at the start of each period, shape (m, max_periods + 1) (NaN after settling; with
     ``accelerate`` the jumps are in it), the limit, the displacement over the last period, the
-    periods used, whether settled exactly, whether settled, and the status.
+    periods used, whether settled exactly, whether settled, and the status. Every cycle lies in
+    the dissipation bounds ``[v_lo, v_hi]``: an orbit settles only there (far outside, one
+    period's change can vanish in round-off).
     """
     m = v0.shape[0]
     hist = np.full((m, max_periods + 1), np.nan)
@@ -890,7 +892,8 @@ def iterate_orbits(v0, v_tol, zero_tol, max_periods, accelerate, D, stri, sps, p
                 return hist, limit, disp, used, exact, done, st
             g = vT - v
             settled = d == 0.0 and abs(g) <= zero_tol
-            if settled or abs(g) / max(1.0 - min(d, 1.0), 1e-6) <= v_tol:
+            inside = v_lo <= v <= v_hi
+            if inside and (settled or abs(g) / max(1.0 - min(d, 1.0), 1e-6) <= v_tol):
                 limit[j], disp[j], used[j], exact[j], done[j] = v, dx, p, settled, True
                 break
             nxt = vT

@@ -26,6 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from . import validation as check
 from .friction import anisotropic_dry
 from .limit_cycle import LimitCycleBatch, Tolerances, limit_cycles
 from .models import DEFAULT_STEPS, GRAVITY, DiscreteCrawler
@@ -256,7 +257,7 @@ class DiscreteGaitSpace:
         """
         gait = self.decode(actions, n_steps)
         B = gait.links.shape[0]
-        ctx = np.broadcast_to(np.asarray(Context().as_array() if context is None else context, float), (B, 3))
+        ctx = check.contexts(Context().as_array() if context is None else context, B)
         slope, fscale, mscale = ctx[:, 0], ctx[:, 1], ctx[:, 2]
         m = self.mass * mscale
         z = _chain_positions(gait.links)
@@ -290,13 +291,13 @@ class DiscreteGaitSpace:
         """
         a = self.check_actions(actions)
         B = a.shape[0]
-        ctx = np.broadcast_to(np.asarray(Context().as_array() if context is None else context, float), (B, 3))
+        ctx = check.contexts(Context().as_array() if context is None else context, B)
         parts = []
         for i in range(0, B, CHUNK):
             acts, ctxs = a[i : i + CHUNK], ctx[i : i + CHUNK]
             resample = lambda g, n, acts=acts, ctxs=ctxs: self.sample(acts[g], ctxs[g], n)  # noqa: E731
             parts.append(limit_cycles(self.sample(acts, ctxs, n_steps), n_steps, tol, False, from_rest, resample, strict))
-        return LimitCycleBatch.concatenate(parts)
+        return LimitCycleBatch.concatenate(parts) if parts else LimitCycleBatch.empty()
 
     def actuation_cost(self, actions: np.ndarray, n_steps: int = DEFAULT_STEPS) -> np.ndarray:
         """Mean over the period of ``sum_j (l_j' / (stroke / T))^2`` (dimensionless), shape (B,)."""

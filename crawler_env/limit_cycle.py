@@ -21,6 +21,7 @@ from dataclasses import dataclass, field, fields
 import numpy as np
 
 from . import _kernels as K
+from . import validation as check
 from .models import DEFAULT_STEPS, ContinuousCrawler, DiscreteCrawler
 from .sampled import SampledCrawler
 from .solver import CrawlerLike, SolverError, as_sampled, poincare_pairs, simulate
@@ -60,10 +61,11 @@ class Tolerances:
     max_periods: int = 400
 
     def __post_init__(self) -> None:
+        for name in ("residual", "noise", "width"):
+            object.__setattr__(self, name, check.finite(name, getattr(self, name)))
         if not (0 < self.noise <= self.residual < self.width < 1):
             raise ValueError("tolerances must satisfy 0 < noise <= residual < width < 1")
-        if int(self.max_periods) != self.max_periods or self.max_periods < 8:
-            raise ValueError("max_periods must be an integer >= 8")
+        object.__setattr__(self, "max_periods", check.count("max_periods", self.max_periods, 8, 10**7))
 
 
 @dataclass(frozen=True)
@@ -212,6 +214,20 @@ class LimitCycleBatch:
         return tuple(self[g] for g in range(len(self)))
 
     @staticmethod
+    def empty() -> LimitCycleBatch:
+        """A batch of no gaits."""
+        arrays = {
+            f.name: np.zeros(0, dtype=object if f.name == "message" else float)
+            for f in fields(LimitCycleBatch)
+            if f.name != "special"
+        }
+        for name in ("unique", "converged", "monotone"):
+            arrays[name] = np.zeros(0, dtype=bool)
+        for name in ("periods", "n_steps"):
+            arrays[name] = np.zeros(0, dtype=np.int64)
+        return LimitCycleBatch(**arrays)
+
+    @staticmethod
     def concatenate(parts: Sequence[LimitCycleBatch]) -> LimitCycleBatch:
         """One batch from several, in order."""
         if not parts:
@@ -354,7 +370,7 @@ def _monotone(
     if from_rest:
         for j in np.flatnonzero(ok & ~r["unique"][idx]):
             g = int(idx[j])
-            rep = _iterate(sampled.select([j]), np.array([0.0]), tol.residual * scale[j], tol.max_periods)
+            rep = _iterate(sampled.select([j]), np.array([0.0]), tol.residual * scale[j], tol.max_periods, accelerate=True)
             if rep.converged[0]:
                 r["average_velocity"][g] = rep.average_velocity[0]
 
@@ -427,7 +443,10 @@ def _iterate(
     scale = float(sampled.velocity_scale[0])
     v0 = np.ascontiguousarray(v0, dtype=float)
     args = sampled.gait(0)
-    H, limit, disp, used, finite, done, st = K.iterate_orbits(v0, v_tol, K.ROUNDOFF * scale, int(max_periods), accelerate, *args)
+    lo, hi = (float(np.nan_to_num(x[0], nan=sign * np.inf)) for x, sign in zip(sampled.dissipation_bounds(False), (-1, 1)))
+    H, limit, disp, used, finite, done, st = K.iterate_orbits(
+        v0, lo, hi, v_tol, K.ROUNDOFF * scale, int(max_periods), accelerate, *args
+    )
     if st != K.STATUS_OK:
         raise SolverError("event bound exceeded in a step: the sampled data are not finite")
     vbar = disp / sampled.period[0]

@@ -11,10 +11,15 @@ import operator
 
 import numpy as np
 
-__all__ = ["finite", "finite_array", "positive", "non_negative", "period", "count", "slope", "MAX_PERIOD"]
+__all__ = ["finite", "finite_array", "positive", "non_negative", "period", "count", "slope", "contexts", "MAX_PERIOD"]
 
 MAX_PERIOD = 1e6
 """Largest accepted period, s: beyond it a period's steps cannot be resolved in double precision."""
+
+
+def _short(value: object) -> str:
+    text = repr(value)
+    return text if len(text) <= 40 else text[:37] + "..."
 
 
 def finite(name: str, value: object) -> float:
@@ -81,7 +86,7 @@ def count(name: str, value: object, low: int = 1, high: int = 10**7) -> int:
             raise ValueError(f"{name} must be an integer, got {value!r}") from None
         out = int(x)
     if not low <= out <= high:
-        raise ValueError(f"{name} must be an integer in [{low}, {high}], got {value!r}")
+        raise ValueError(f"{name} must be an integer in [{low}, {high}], got {_short(value)}")
     return out
 
 
@@ -91,3 +96,21 @@ def slope(value: object, name: str = "slope") -> float:
     if not -np.pi / 2 < out < np.pi / 2:
         raise ValueError(f"{name} must lie in (-pi/2, pi/2) rad, got {value!r}")
     return out
+
+
+def contexts(value: object, n: int) -> np.ndarray:
+    """Contexts ``[slope, friction_scale, mass_scale]`` for n gaits, shape (n, 3): one row is broadcast.
+
+    Slopes in ``(-pi/2, pi/2)`` rad, friction scales ``>= 0``, mass scales ``> 0``, all finite.
+    """
+    arr = finite_array("context", value)
+    if arr.ndim not in (1, 2) or arr.shape[-1] != 3 or (arr.ndim == 2 and arr.shape[0] not in (1, n)):
+        raise ValueError(f"context must have shape (3,) or ({n}, 3) as [slope, friction_scale, mass_scale], got {arr.shape}")
+    arr = np.broadcast_to(arr, (n, 3))
+    if np.any(np.abs(arr[:, 0]) >= np.pi / 2):
+        raise ValueError(f"context slopes must lie in (-pi/2, pi/2) rad, got {arr[np.abs(arr[:, 0]) >= np.pi / 2, 0][:3]}")
+    if np.any(arr[:, 1] < 0):
+        raise ValueError("context friction scales must be non-negative")
+    if np.any(arr[:, 2] <= 0):
+        raise ValueError("context mass scales must be positive")
+    return arr
