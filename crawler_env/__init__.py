@@ -29,7 +29,7 @@ from .limit_cycle import (
 )
 from .models import DEFAULT_STEPS, GRAVITY, ContinuousCrawler, DiscreteCrawler
 from .sampled import SampledCrawler
-from .schedules import Affine, Constant, Fourier, FunctionSchedule, PiecewiseLinear, Schedule, trapezoid_wave, triangle_wave
+from .schedules import Affine, Constant, Fourier, FunctionSchedule, PiecewiseLinear, Schedule, Sum, trapezoid_wave, triangle_wave
 from .solver import PoincareResult, SolverError, Trajectory, poincare, simulate
 
 __version__ = "0.1.0"
@@ -64,6 +64,7 @@ __all__ = [
     "FunctionSchedule",
     "PiecewiseLinear",
     "Schedule",
+    "Sum",
     "trapezoid_wave",
     "triangle_wave",
     "PoincareResult",

@@ -33,10 +33,10 @@ _INF = np.inf
 
 TABLE = """Columns of a table row (step k), for P point contacts and R ramp cells:
     [9i, 9i + 9)      contact i: w at the step start, its slope over the step, w at the step end,
-                      w at mid-step (the difference quotient of the shape), then over M: mu^+, mu^-,
-                      c^+, c^-, and 1.0 where the law has a breakpoint at zero slip (dry, or c^+ != c^-).
-                      Contacts tied on the step (equal slip offsets: a rigid group) are one contact:
-                      the first carries the summed friction, the others none
+                      the contact that represents it (itself, or the first of its tied group), then
+                      over M: mu^+, mu^-, c^+, c^-, and 1.0 where the law has a breakpoint at zero slip
+                      (dry, or c^+ != c^-). Contacts tied on the step (equal slip offsets: a rigid
+                      group) are one contact: the first carries the summed friction, the others none
     [9P + 4r, +4)     ramp cell r: lowest and highest zero-slip velocity (-max(wa, wb), -min(wa, wb)),
                       then over M: mu^+, mu^-
     9P + 4R + _LOAD   load / M
@@ -48,7 +48,7 @@ TABLE = """Columns of a table row (step k), for P point contacts and R ramp cell
 """
 
 _CW = 9  # columns per contact
-_W0, _SIG, _W1, _WM, _MP, _MM, _CP, _CM, _BP = range(_CW)
+_W0, _SIG, _W1, _REP, _MP, _MM, _CP, _CM, _BP = range(_CW)
 _LOAD, _GMAX, _H, _KINK, _ATOL, _VTOL = range(6)
 _GLOBAL = 6  # columns after the contacts and ramps
 
@@ -144,16 +144,21 @@ def _tied(k, D, i, j, vtol):
 
 
 @njit(cache=True, error_model="numpy")
-def _absorb(k, D, i, j):
-    """Contact j joins contact i on step k: i takes j's friction, j takes i's line and no friction."""
+def _absorb(k, D, P, i, j):
+    """Contact j (and any contact tied to it) joins contact i on step k: i takes j's friction, j takes
+    i's line and no friction."""
     oi = _CW * i
     oj = _CW * j
+    for q in range(P):
+        if D[k, _CW * q + _REP] == j:
+            D[k, _CW * q + _REP] = i
     for q in (_MP, _MM, _CP, _CM):
         D[k, oi + q] += D[k, oj + q]
         D[k, oj + q] = 0.0
-    for q in (_W0, _SIG, _W1, _WM):
+    for q in (_W0, _SIG, _W1):
         D[k, oj + q] = D[k, oi + q]
     D[k, oj + _BP] = 0.0
+    D[k, oj + _REP] = i
     D[k, oi + _BP] = 1.0 if (D[k, oi + _MP] + D[k, oi + _MM] > 0.0 or D[k, oi + _CP] != D[k, oi + _CM]) else 0.0
 
 
@@ -183,7 +188,7 @@ def _merge_ties(k, D, P, vtol):
         j = order[m]
         if _tied(k, D, rep, j, vtol):
             a, b = (rep, j) if rep < j else (j, rep)
-            _absorb(k, D, a, b)
+            _absorb(k, D, P, a, b)
             rep = a
         else:
             rep = j
@@ -232,7 +237,7 @@ def fill_tables(g, raw, D, sps):
             D[k, o + _W0] = wm[k, i] - 0.5 * h * sig
             D[k, o + _SIG] = sig
             D[k, o + _W1] = wm[k, i] + 0.5 * h * sig
-            D[k, o + _WM] = wm[k, i]
+            D[k, o + _REP] = i
             D[k, o + _MP] = mp * inv
             D[k, o + _MM] = mm * inv
             D[k, o + _CP] = vp * inv
@@ -317,6 +322,22 @@ def _psi_add(k, D, i, j, s, sc, uu, vv, n):
     return sc * (vv[i, j] + m * (D[k, o + _W0] + D[k, o + _SIG] * s - uu[i, j])), sc * m * D[k, o + _SIG], -sc * m
 
 
+@njit(cache=True, inline="always")
+def _breaks(k, D, i):
+    """Contact i (or the group it is tied to) has a breakpoint at zero slip on step k."""
+    return D[k, _CW * int(D[k, _CW * i + _REP]) + _BP] != 0.0
+
+
+@njit(cache=True, inline="always")
+def _same_line(k, D, P, i, z):
+    """Contact i is breakpoint z, or tied to it (a tied contact carries its group's line bit for bit)."""
+    if i == z:
+        return True
+    if z < 0 or z >= P:
+        return False
+    return D[k, _CW * i + _W0] == D[k, _CW * z + _W0] and D[k, _CW * i + _SIG] == D[k, _CW * z + _SIG]
+
+
 @njit(cache=True, error_model="numpy")
 def _psi_terms(v, s, k, D, P, R, z1, s1, z2, s2, S, vdot, A, beta, b):
     """Add every Stribeck term to G = A + beta t - b v at (v, s), each on the table cell its slip is in
@@ -345,9 +366,9 @@ def _psi_terms(v, s, k, D, P, R, z1, s1, z2, s2, S, vdot, A, beta, b):
         if q < 0:
             continue
         sig = D[k, _CW * i + _SIG]
-        if i == z1 and s1 != 0:
+        if _same_line(k, D, P, i, z1) and s1 != 0:  # at (or tied to) a breakpoint v sits on: its side
             down = s1 < 0
-        elif i == z2 and s2 != 0:
+        elif _same_line(k, D, P, i, z2) and s2 != 0:
             down = s2 < 0
         else:
             down = ((vdot if vdot == vdot else gval) + sig) < 0.0
@@ -651,7 +672,7 @@ def _step(v, k, kp, D, P, R, c, S, max_events):
                     u = v + D[k, _CW * j + _W0] + D[k, _CW * j + _SIG] * s
                     lo, up = _psi_bounds(j, S)
                     for side, q in ((0, lo), (1, up)):
-                        if q >= 0 and S[6][j] != q and not (D[k, _CW * j + _BP] != 0.0 and abs(S[2][j, q]) <= vtol):
+                        if q >= 0 and S[6][j] != q and not (_breaks(k, D, j) and abs(S[2][j, q]) <= vtol):
                             t = (S[2][j, q] - u) / rate
                             if 0.0 < t < t_ev:
                                 t_ev, ev = t, P + 2 * R + 2 * j + side
@@ -718,7 +739,7 @@ def _step(v, k, kp, D, P, R, c, S, max_events):
                 lo, up = _psi_bounds(i, S)
                 for side, q in ((0, lo), (1, up)):
                     # a knot at zero slip of a breakpoint is that breakpoint's event (it may stick)
-                    if q >= 0 and not (D[k, o + _BP] != 0.0 and abs(S[2][i, q]) <= vtol):
+                    if q >= 0 and not (_breaks(k, D, i) and abs(S[2][i, q]) <= vtol):
                         on = S[6][i] == q
                         fc = 0.0 if on else v + D[k, o + _W0] + D[k, o + _SIG] * s - S[2][i, q]
                         t = _next_root(fc, g, beta, b, D[k, o + _SIG], t_ev, on)

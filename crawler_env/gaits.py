@@ -31,7 +31,7 @@ from .friction import anisotropic_dry
 from .limit_cycle import LimitCycleBatch, Tolerances, limit_cycles
 from .models import DEFAULT_STEPS, GRAVITY, DiscreteCrawler
 from .sampled import SampledCrawler, build_sampled
-from .schedules import Affine, PiecewiseLinear
+from .schedules import Affine, Fourier, PiecewiseLinear
 
 __all__ = ["Context", "DiscreteGaitSpace", "DecodedGait"]
 
@@ -101,6 +101,10 @@ class Context:
 
     def as_array(self) -> np.ndarray:
         return np.array([self.slope, self.friction_scale, self.mass_scale])
+
+
+def _as_array(context: Context | np.ndarray) -> np.ndarray:
+    return context.as_array() if isinstance(context, Context) else np.asarray(context, dtype=float)
 
 
 @dataclass(frozen=True)
@@ -304,6 +308,38 @@ class DiscreteGaitSpace:
         gait = self.decode(actions, n_steps)
         rate = np.diff(gait.links, axis=1) / (self.period / n_steps) / self.velocity_unit
         return (rate**2).sum(axis=2).mean(axis=1)
+
+    def crawler(self, action: np.ndarray, context: Context | np.ndarray | None = None) -> DiscreteCrawler:
+        """One gait as the ``DiscreteCrawler`` it decodes to, schedule for schedule (Fourier series or
+        piecewise-linear knots, bounded as in ``decode``): its ``sample`` equals this space's."""
+        a = self.check_actions(action)
+        if a.shape[0] != 1:
+            raise ValueError("crawler takes one action")
+        slope, fscale, mscale = check.contexts(Context().as_array() if context is None else _as_array(context), 1)[0]
+        lc, gc = self._split(a)
+        links = [Affine(s, self.stroke, self.rest_length) for s in self._schedules(lc[0], with_mean=False)]
+        half = 0.5 * (1 - self.grip_min)
+        grips = [Affine(s, half, self.grip_min + half) for s in self._schedules(gc[0], with_mean=True)]
+        weight = self.mass * mscale * GRAVITY * fscale
+        laws = [anisotropic_dry(Affine(g, self.mu_forward * weight), Affine(g, self.mu_backward * weight)) for g in grips]
+        masses = (self.mass * mscale,) * self.n_masses
+        return DiscreteCrawler(masses=masses, friction=laws, period=self.period, links=links, slope=float(slope))
+
+    def _schedules(self, coeffs: np.ndarray, with_mean: bool) -> list:
+        """The bounded signals of ``_signals`` as schedules, coeffs (C, D)."""
+        T = self.period
+        if self.waveform == "piecewise_linear":
+            tk = tuple(np.linspace(0.0, T, self.knots + 1)[:-1])
+            return [PiecewiseLinear(T, tk, tuple(c)) for c in coeffs]
+        H = (coeffs.shape[1] - (1 if with_mean else 0)) // 2
+        peak_t = np.linspace(0.0, T, _PEAK_POINTS, endpoint=False)
+        out = []
+        for c in coeffs:
+            mean, rest = (c[0], c[1:]) if with_mean else (0.0, c)
+            raw = Fourier(T, mean, cos=tuple(rest[:H]), sin=tuple(rest[H:]))
+            peak = max(1.0, float(np.max(np.abs(raw(peak_t)))))
+            out.append(Fourier(T, mean / peak, cos=tuple(rest[:H] / peak), sin=tuple(rest[H:] / peak)))
+        return out
 
     def to_crawler(self, action: np.ndarray, context: Context | None = None, n_knots: int = 1024) -> DiscreteCrawler:
         """One gait as a ``DiscreteCrawler`` (schedules tabulated on ``n_knots`` points)."""

@@ -244,7 +244,7 @@ class Sum(Schedule):
     def breakpoints(self) -> tuple[float, ...]:
         if self.period is None:
             return ()
-        return tuple(np.unique(np.concatenate([[0.0], *(breakpoints_over(s, self.period) for s in self.terms)]))[1:])
+        return tuple(np.unique(np.concatenate([np.zeros(0), *(breakpoints_over(s, self.period) for s in self.terms)])))
 
     def rate(self, t0: np.ndarray, t1: np.ndarray) -> np.ndarray:
         return sum((s.rate(t0, t1) for s in self.terms), np.zeros(np.broadcast(np.asarray(t0), np.asarray(t1)).shape))

@@ -1,5 +1,7 @@
 """Bad input: a clear ValueError at construction, never a hang or a NaN."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -94,3 +96,77 @@ def test_bounded_search_reports_failure_instead_of_looping():
     rep = ce.converge(slow, [1.0], tol=ce.Tolerances(max_periods=8))
     assert not rep.converged[0] and rep.periods[0] == 8
     assert ce.limit_cycle(slow).converged  # Newton on g still finds the cycle
+
+
+def _sampled():
+    return ex.default_crawler().sample(64)
+
+
+@pytest.mark.parametrize(
+    "build,error,match",
+    [
+        (lambda: ce.limit_cycle(ex.ex_dry(), n_steps=10**400), ValueError, "n_steps"),
+        (lambda: ce.limit_cycle(ex.ex_dry(), n_steps=np.inf), ValueError, "n_steps"),
+        (lambda: ce.simulate(ex.ex_dry(), 0.0, np.inf), ValueError, "periods"),
+        (lambda: ce.simulate(ex.ex_dry(), 0.0, 10**400), ValueError, "periods"),
+        (lambda: ce.Tolerances(max_periods=np.inf), ValueError, "max_periods"),
+        (lambda: ce.Tolerances(max_periods=10**400), ValueError, "max_periods"),
+        (lambda: ex.body_dry(cells=3 * 10**400), ValueError, "cells"),
+        (lambda: make(links=[ce.Constant(1.0, period=0)]), ValueError, "period"),
+        (lambda: make(period=1e300), ValueError, "period"),
+        (lambda: make(masses=(1j, 1.0)), TypeError, "real"),
+        (lambda: ce.FrictionLaw(psi=lambda u: u), TypeError, "StribeckTable"),
+        (lambda: ce.Affine(None), TypeError, "Schedule"),
+        (lambda: ce.StribeckTable([[0.0, 1.0], [2.0, 3.0]], [[0.0, 1.0], [2.0, 3.0]]), ValueError, "1-dimensional"),
+        (lambda: ce.FunctionSchedule(np.sin, 2 * np.pi, rtol=np.nan), ValueError, "rtol"),
+        # a link that dips to zero between any two of a uniform set of check times
+        (lambda: make(links=[ce.Fourier(T, 0.01, cos=(0.0100000001,))]), ValueError, "stay positive"),
+        (lambda: make(links=[ce.PiecewiseLinear(T, (0.0, 0.123457), (1.0, -1e-9))]), ValueError, "stay positive"),
+        (lambda: ce.dry(ce.Fourier(T, 0.5, cos=(0.5000001,))), ValueError, "non-negative"),
+    ],
+)
+def test_bad_input_is_refused_at_construction(build, error, match):
+    with pytest.raises(error, match=match):
+        build()
+
+
+@pytest.mark.parametrize(
+    "field,change,match",
+    [
+        ("psi_n", lambda a: a + 10**6, "psi_n"),
+        ("w", lambda a: a[:, :-1], "shape"),
+        ("h", lambda a: 2 * a, "add up"),
+        ("mass", lambda a: -a, "positive"),
+        ("mu_plus", lambda a: -a - 1.0, "non-negative"),
+        ("load", lambda a: a + np.nan, "finite"),
+        ("psi_u", lambda a: a[..., ::-1].copy(), "increase"),
+        ("kink", lambda a: a.astype(float), "bool"),
+    ],
+)
+def test_inconsistent_sampled_arrays_are_refused(field, change, match):
+    s = _sampled()
+    if field == "psi_u":  # a Stribeck table whose knots do not increase
+        s = ex.ex_strib().sample(64)
+    with pytest.raises(ValueError, match=match):
+        dataclasses.replace(s, **{field: change(getattr(s, field))})
+
+
+def test_batched_gait_path_validates_contexts_and_handles_empty_batches():
+    from crawler_env.gaits import DiscreteGaitSpace
+
+    space = DiscreteGaitSpace()
+    a = np.zeros(space.dim)
+    for ctx, match in (
+        ([np.pi, 1, 1], "slopes"),
+        ([0, 1, -1], "mass scales"),
+        ([0, -0.5, 1], "friction scales"),
+        ([0, 1], "shape"),
+    ):
+        with pytest.raises(ValueError, match=match):
+            space.limit_cycles(a, ctx)
+    assert len(space.limit_cycles(np.zeros((0, space.dim)))) == 0
+
+
+def test_an_orbit_far_outside_the_bounds_does_not_settle_in_round_off():
+    rep = ce.converge(ex.default_crawler(), [1e100], tol=ce.Tolerances(max_periods=10))
+    assert not rep.converged[0]

@@ -1,0 +1,179 @@
+"""Properties over random valid crawlers (hypothesis): what the solver must keep everywhere, not just on examples.
+
+``HYPOTHESIS_PROFILE=explore python -m pytest tests/test_properties.py`` searches further than CI's fixed profile.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import assume, given
+from hypothesis import strategies as st
+
+import crawler_env as ce
+from crawler_env.gaits import DiscreteGaitSpace
+
+finite = dict(allow_nan=False, allow_infinity=False)
+
+
+@st.composite
+def link_schedules(draw, period: float):
+    kind = draw(st.sampled_from(["constant", "fourier", "triangle", "trapezoid"]))
+    mean = draw(st.floats(0.02, 0.1, **finite))
+    amp = draw(st.floats(0.05, 0.8, **finite)) * mean
+    if kind == "constant":
+        return mean
+    if kind == "fourier":
+        phase = draw(st.floats(0, 2 * np.pi, **finite))
+        second = draw(st.floats(-0.3, 0.3, **finite)) * amp
+        return ce.Fourier(period, mean, cos=(amp * np.cos(phase), second), sin=(amp * np.sin(phase),))
+    if kind == "triangle":
+        rise = draw(st.floats(0.1, 0.9, **finite))
+        return ce.triangle_wave(period, mean - amp, mean + amp, rise=rise, phase=draw(st.floats(0, 1, **finite)))
+    fr = draw(st.lists(st.floats(0.05, 0.3, **finite), min_size=3, max_size=3))
+    return ce.trapezoid_wave(period, mean - amp, mean + amp, *fr, phase=draw(st.floats(0, 1, **finite)))
+
+
+@st.composite
+def friction_laws(draw, period: float, monotone_only: bool = False):
+    kinds = ["dry", "anisotropic_dry", "viscous", "bingham", "anisotropic_viscous", "lifted"]
+    kind = draw(st.sampled_from(kinds if monotone_only else kinds + ["stribeck"]))
+    mu = draw(st.floats(0.05, 1.0, **finite))
+    mu2 = draw(st.floats(0.05, 1.0, **finite))
+    c = draw(st.floats(0.01, 0.5, **finite))
+    if kind == "dry":
+        return ce.dry(mu)
+    if kind == "anisotropic_dry":
+        return ce.anisotropic_dry(mu, mu2)
+    if kind == "viscous":
+        return ce.viscous(c)
+    if kind == "bingham":
+        return ce.bingham(mu, c)
+    if kind == "anisotropic_viscous":
+        return ce.anisotropic_viscous(c, 0.5 * c)
+    if kind == "lifted":  # the foot's grip falls to zero for part of the period
+        grip = ce.trapezoid_wave(period, 0.0, 1.0, 0.2, 0.3, 0.2, phase=draw(st.floats(0, 1, **finite)))
+        return ce.anisotropic_dry(ce.Affine(grip, mu), ce.Affine(grip, mu2))
+    vs = 10 ** draw(st.floats(-3.5, -0.5, **finite))
+    return ce.stribeck(mu, mu * draw(st.floats(0.0, 0.9, **finite)), vs, c=0.1 * c)
+
+
+@st.composite
+def crawlers(draw, monotone_only: bool = False, slope: bool = True):
+    n = draw(st.integers(2, 8))
+    period = draw(st.floats(0.2, 2.0, **finite))
+    masses = [draw(st.one_of(st.just(0.0), st.floats(0.05, 1.0, **finite))) for _ in range(n)]
+    assume(sum(masses) > 0)
+    links = [draw(link_schedules(period)) for _ in range(n - 1)]
+    laws = [draw(friction_laws(period, monotone_only)) for _ in range(n)]
+    theta = draw(st.floats(-0.05, 0.05, **finite)) if slope and draw(st.booleans()) else 0.0
+    try:
+        return ce.DiscreteCrawler(masses=tuple(masses), friction=laws, period=period, links=links, slope=theta)
+    except ValueError:  # a slope the friction cannot hold, or no friction at all
+        assume(False)
+
+
+def _scale(c: ce.DiscreteCrawler) -> float:
+    return float(c.sample().velocity_scale[0])
+
+
+@given(crawlers())
+def test_mirror_antisymmetry(crawler):
+    fwd, back = ce.limit_cycle(crawler), ce.limit_cycle(crawler.mirrored())
+    assert fwd.converged and back.converged
+    tol = 1e-7 * _scale(crawler)
+    lo, hi = fwd.velocity_range
+    assert back.velocity_range == pytest.approx((-hi, -lo), abs=tol)
+    assert (back.alpha, back.beta) == pytest.approx((-fwd.beta, -fwd.alpha), abs=tol)
+
+
+@given(crawlers(slope=False))
+def test_every_cycle_is_slower_than_the_fastest_foot(crawler):
+    # DESIGN.md section 7: on flat ground every motion ends between min(-w) and max(-w)
+    lc = ce.limit_cycle(crawler)
+    bound = float(np.abs(crawler.sample().w).max())
+    assert lc.converged
+    assert -bound - 1e-12 <= lc.velocity_range[0] <= lc.velocity_range[1] <= bound + 1e-12
+
+
+@given(crawlers())
+def test_verdicts_and_velocities_hold_when_the_steps_double(crawler):
+    coarse, fine = ce.limit_cycle(crawler, n_steps=256), ce.limit_cycle(crawler, n_steps=512)
+    scale = _scale(crawler)
+    assert coarse.converged and fine.converged
+    assert coarse.unique == fine.unique
+    assert len(coarse.cycles) == len(fine.cycles)
+    np.testing.assert_allclose(coarse.velocity_range, fine.velocity_range, atol=2e-3 * scale)
+
+
+@given(crawlers(), st.floats(0.5, 2.0, **finite))
+def test_batched_equals_single(crawler, v0_scale):
+    batch = ce.limit_cycles([crawler, crawler.mirrored()])
+    for item, c in zip(batch.items, (crawler, crawler.mirrored())):
+        single = ce.limit_cycle(c)
+        assert item.average_velocity == single.average_velocity
+        assert (item.alpha, item.beta, item.unique) == (single.alpha, single.beta, single.unique)
+    v0 = v0_scale * np.array(crawler.sample().dissipation_bounds()).ravel()
+    np.testing.assert_array_equal(ce.poincare([crawler, crawler], v0).v_end, np.tile(ce.poincare(crawler, v0).v_end, 2))
+
+
+def _summed(laws: list[ce.FrictionLaw]) -> ce.FrictionLaw:
+    names = ("mu_plus", "mu_minus", "c_plus", "c_minus")
+    return ce.FrictionLaw(**{n: ce.Sum(tuple(getattr(f, n) for f in laws)) for n in names})
+
+
+@given(crawlers(monotone_only=True, slope=False), st.data())
+def test_rigid_sub_chain_equals_one_merged_mass(crawler, data):
+    n = crawler.n_masses
+    first = data.draw(st.integers(0, n - 2))
+    last = data.draw(st.integers(first + 1, min(n - 1, first + 4)))
+    gaps = [data.draw(st.floats(0.0, 0.05, allow_nan=False)) for _ in range(last - first)]
+    links = list(crawler.links)
+    links[first:last] = gaps  # masses first..last move as one rigid group
+    masses = np.asarray(crawler.masses)
+    try:
+        rigid = ce.DiscreteCrawler(masses=tuple(masses), friction=crawler.friction, period=crawler.period, links=links)
+    except ValueError:
+        assume(False)
+    group = masses[first : last + 1]
+    x = np.concatenate([[0.0], np.cumsum(gaps)])  # positions in the group from its first mass
+    centre = float(group @ x / group.sum()) if group.sum() > 0 else 0.0
+    new_links = links[:first] + links[last:]
+    if first > 0:
+        new_links[first - 1] = ce.Affine(ce.Sum((ce.as_schedule(new_links[first - 1], crawler.period, "l"),)), 1.0, centre)
+    if last < n - 1:
+        new_links[first] = ce.Affine(ce.Sum((ce.as_schedule(new_links[first], crawler.period, "l"),)), 1.0, x[-1] - centre)
+    merged = ce.DiscreteCrawler(
+        masses=tuple(masses[:first]) + (float(group.sum()),) + tuple(masses[last + 1 :]),
+        friction=list(crawler.friction[:first])
+        + [_summed(list(crawler.friction[first : last + 1]))]
+        + list(crawler.friction[last + 1 :]),
+        period=crawler.period,
+        links=new_links,
+    )
+    a, b = ce.limit_cycle(rigid), ce.limit_cycle(merged)
+    tol = 1e-9 * _scale(rigid)
+    assert a.unique == b.unique
+    assert a.velocity_range == pytest.approx(b.velocity_range, abs=tol)
+    assert (a.alpha, a.beta) == pytest.approx((b.alpha, b.beta), abs=tol)
+
+
+@given(
+    st.sampled_from(["smooth", "piecewise_linear"]),
+    st.lists(st.floats(-1, 1, **finite), min_size=64, max_size=64),
+    st.floats(-0.1, 0.1, **finite),
+    st.floats(0.5, 1.5, **finite),
+    st.floats(0.5, 2.0, **finite),
+)
+def test_gait_space_samples_as_its_crawler(waveform, values, slope, fscale, mscale):
+    space = DiscreteGaitSpace(waveform=waveform, n_masses=3 + len(values) % 3)
+    action = np.resize(np.asarray(values), space.dim)
+    ctx = [slope, fscale, mscale]
+    try:
+        crawler = space.crawler(action, ctx)
+    except ValueError:  # a slope these grips cannot hold
+        assume(False)
+    mine, theirs = space.sample(action, ctx, 256), crawler.sample(256)
+    scale = float(np.abs(theirs.w).max())
+    for name in ("w", "mu_plus", "mu_minus", "load", "mass", "h", "period"):
+        np.testing.assert_allclose(getattr(mine, name), getattr(theirs, name), rtol=0, atol=1e-12 * max(scale, 1.0), err_msg=name)

@@ -1,0 +1,180 @@
+"""Regression tests for the solver's former holes, each at parameters other than the ones first reported."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+import crawler_env as ce
+from crawler_env import examples as ex
+from crawler_env.gaits import DiscreteGaitSpace
+
+RNG = np.random.default_rng(20261213)
+
+
+# -- tied contacts: a rigid group is one contact with the summed friction --------------------------------------
+
+
+def _chain_with_rigid_tail(n_rigid: int, gap: float, mu: float, period: float) -> ce.DiscreteCrawler:
+    links = [ce.Fourier(period, 0.04, sin=(0.012,), cos=(0.004,))] + [gap] * (n_rigid - 1)
+    return ce.DiscreteCrawler(masses=(0.2,) + (0.1,) * n_rigid, friction=ce.dry(mu), period=period, links=links)
+
+
+@pytest.mark.parametrize("n_rigid,gap,mu,period", [(4, 0.02, 0.4, 0.7), (3, 0.05, 0.25, 0.3), (6, 0.01, 0.6, 1.1)])
+def test_rigid_tail_equals_one_merged_mass(n_rigid, gap, mu, period):
+    tied = _chain_with_rigid_tail(n_rigid, gap, mu, period)
+    offset = gap * (n_rigid - 1) / 2  # barycentre of the equal masses of the tail, from its first mass
+    merged = ce.DiscreteCrawler(
+        masses=(0.2, 0.1 * n_rigid),
+        friction=[ce.dry(mu), ce.dry(mu * n_rigid)],
+        period=period,
+        links=[ce.Affine(tied.links[0], 1.0, offset)],
+    )
+    a, b = ce.limit_cycle(tied), ce.limit_cycle(merged)
+    assert a.converged and a.unique == b.unique
+    assert a.average_velocity == pytest.approx(b.average_velocity, rel=1e-9, abs=1e-14)
+    assert (a.alpha, a.beta) == pytest.approx((b.alpha, b.beta), abs=1e-12)
+    traj = ce.simulate(tied, 0.0, 3)
+    np.testing.assert_allclose(traj.velocity, ce.simulate(merged, 0.0, 3).velocity, atol=1e-12)
+    # the tail's contacts are reported together: all stuck or none
+    tail = traj.stuck[:, 1:]
+    assert np.all(tail.all(axis=1) | ~tail.any(axis=1))
+
+
+def test_masses_at_one_position_do_not_creep():
+    # two feet at the same place and a third that never moves relative to them: the body stays at rest
+    pos = [ce.Fourier(0.5, 0.0, sin=(0.01,)), ce.Fourier(0.5, 0.0, sin=(0.01,)), ce.Fourier(0.5, 0.05, sin=(0.01,))]
+    crawler = ce.DiscreteCrawler(masses=(0.1, 0.2, 0.1), friction=ce.dry(0.5), period=0.5, positions=pos)
+    traj = ce.simulate(crawler, 0.0, 4)
+    assert np.abs(traj.velocity).max() < 1e-13  # round-off of the barycentre frame, not a creep
+
+
+@pytest.mark.parametrize("env_id", ["crawler_env/DiscreteControl-v0", "crawler_env/DiscreteGait-v0"])
+def test_envs_take_actions_with_rigid_links(env_id):
+    import gymnasium as gym
+
+    env = gym.make(env_id)
+    for seed in range(4):
+        env.reset(seed=seed)
+        a = np.zeros(env.action_space.shape)
+        a[RNG.integers(0, a.size, 2)] = RNG.uniform(-1, 1, 2)
+        _, reward, *_ = env.step(a.astype(env.action_space.dtype))
+        assert np.isfinite(reward) and reward > -1.0  # a valid gait: not the failure reward
+
+
+# -- sticking exactly at the friction limit: verdicts independent of n_steps and of the last bit -------------------
+
+
+@pytest.mark.parametrize("a,period", [(0.8, 1.0), (0.3, 2.9), (1.37, 0.61), (0.55, 1.9)])
+def test_ex_strib_cycles_basins_and_finite_time_for_any_resolution(a, period):
+    crawler = ex.ex_strib(a, period)
+    for n in (64, 100, 256, 1000):
+        lc = ce.limit_cycle(crawler, n_steps=n)
+        np.testing.assert_allclose([c.v0 for c in lc.cycles], [-a, 0.0, a], atol=1e-9 * a)
+        assert [c.stability for c in lc.cycles] == ["semistable", "stable", "semistable"]
+        rep = ce.converge(crawler, a * np.array([-3.0, -1.0, -0.999, 0.5, 0.999, 1.0, 3.0]), lc, n_steps=n)
+        np.testing.assert_array_equal(rep.cycle, [0, 0, 1, 1, 1, 2, 2])
+        np.testing.assert_array_equal(rep.finite_time, [True, True, False, False, False, True, True])
+
+
+@pytest.mark.parametrize("a,period", [(0.7, 1.3), (0.45, 0.9), (1.9, 2.2)])
+def test_ex_dry_reaches_its_edges_in_finite_time_at_every_resolution(a, period):
+    for n in (64, 256, 1000, 1024):
+        rep = ce.converge(ex.ex_dry(a, period), [5 * a, -4 * a], n_steps=n)
+        assert rep.finite_time.all()
+        np.testing.assert_allclose(rep.limit, [a, -a], atol=1e-12)
+
+
+# -- kinks between grid nodes: piecewise-linear schedules are exact at any n_steps ---------------------------------
+
+
+def _quick_slow(kink: float, period: float = 0.5) -> ce.DiscreteCrawler:
+    stroke = ce.PiecewiseLinear(period, (0.0, kink * period), (0.03, 0.04))
+    return ce.DiscreteCrawler(masses=(0.1, 0.1), friction=[ce.anisotropic_dry(0.2, 0.5)] * 2, period=period, links=[stroke])
+
+
+@pytest.mark.parametrize("kink", [0.25, 0.3, 0.137])
+def test_piecewise_linear_stroke_is_exact_at_any_resolution(kink):
+    crawler = _quick_slow(kink)
+    v = [ce.limit_cycle(crawler, n_steps=n).average_velocity for n in (64, 250, 256, 777)]
+    assert abs(v[0]) > 1e-3
+    np.testing.assert_allclose(v, v[0], rtol=1e-10)
+
+
+def test_sums_and_affine_images_keep_their_kinks():
+    T = 0.4
+    tri = ce.triangle_wave(T, -1.0, 1.0, rise=0.3, phase=0.1)
+    link = ce.Sum((ce.Affine(tri, 0.005, 0.03), ce.Affine(ce.trapezoid_wave(T, 0.0, 1.0, 0.2, 0.3, 0.1), 0.004)))
+    assert len(link.breakpoints) == 6
+    crawler = ce.DiscreteCrawler(masses=(0.1, 0.2), friction=[ce.dry(0.3), ce.anisotropic_dry(0.2, 0.9)], period=T, links=[link])
+    v = [ce.limit_cycle(crawler, n_steps=n).average_velocity for n in (90, 256, 1001)]
+    np.testing.assert_allclose(v, v[0], rtol=1e-10)
+
+
+def test_tabulated_gait_does_not_depend_on_the_resolution():
+    space = DiscreteGaitSpace()
+    action = RNG.uniform(-1, 1, space.dim)
+    K = 128
+    c = space.to_crawler(action, n_knots=K)
+    v = {n: ce.limit_cycle(c, n_steps=n).average_velocity for n in (K, 2 * K, 8 * K)}
+    assert v[2 * K] == pytest.approx(v[K], rel=1e-10)  # knots on the grid either way: the same crawler
+    assert v[8 * K] == pytest.approx(v[K], rel=1e-4)  # only the grips' linear variation inside a step remains
+    smooth = space.limit_cycles(action, n_steps=8 * K).average_velocity[0]
+    assert abs(v[K] - smooth) > 1e-6 * abs(smooth)  # the tabulated crawler is its own crawler, not the smooth gait
+
+
+# -- Stribeck laws: exact, inside the bounds, compiled ---------------------------------------------------------------
+
+
+def test_steep_stribeck_drop_stays_inside_the_dissipation_bounds():
+    for vs, mu_s in ((5e-5, 0.5), (2e-4, 0.8), (1e-3, 0.35)):
+        c = ce.DiscreteCrawler(
+            masses=(0.1, 0.1),
+            period=0.5,
+            links=[ce.Fourier(0.5, 0.03, sin=(0.01,))],
+            friction=[ce.stribeck(mu_s, 0.05, vs), ce.dry(0.3)],
+        )
+        lo, hi = c.sample().dissipation_bounds()
+        for v0 in (lo[0], -0.5 * hi[0], 0.0, hi[0]):
+            traj = ce.simulate(c, v0, 3)
+            assert lo[0] - 1e-12 <= traj.velocity.min() and traj.velocity.max() <= hi[0] + 1e-12
+        lc = ce.limit_cycle(c)
+        assert lc.converged and lo[0] <= lc.alpha <= lc.beta <= hi[0]
+
+
+def test_stribeck_poincare_derivative_matches_finite_differences():
+    links = [ce.Fourier(0.5, 0.3, sin=(0.2,))]
+    for law in (
+        ce.stribeck(0.15, 0.05, 0.2),
+        ce.FrictionLaw(0.15, 0.15, psi=ce.StribeckTable((-1.0, 0.0, 1.0), (0.1, 0.0, 0.1))),
+    ):
+        c = ce.DiscreteCrawler(masses=(1.0, 1.0), friction=[law, ce.viscous(0.01)], period=0.5, links=links)
+        for v in (-0.05, 0.01, 0.07):
+            r = ce.poincare(c, [v - 1e-7, v, v + 1e-7])
+            assert r.derivative[1] == pytest.approx((r.v_end[2] - r.v_end[0]) / 2e-7, rel=1e-6)
+
+
+def test_slowly_contracting_stribeck_gait_converges_at_the_defaults():
+    c = ce.DiscreteCrawler(
+        masses=(1.0, 1.0),
+        friction=[ce.stribeck(0.15, 0.05, 0.2), ce.viscous(0.01)],
+        period=0.5,
+        links=[ce.Fourier(0.5, 0.3, sin=(0.2,))],
+    )
+    lc = ce.limit_cycle(c)
+    assert lc.converged and lc.unique and len(lc.cycles) == 1
+    # the cycle is a fixed point: iterating the plain map from it stays there
+    rep = ce.converge(c, [lc.alpha], lc, tol=ce.Tolerances(max_periods=20))
+    assert rep.converged[0] and rep.limit[0] == pytest.approx(lc.alpha, abs=1e-9)
+
+
+# -- mirror symmetry with a slope and a load ------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("slope,load", [(0.03, 0.0), (-0.02, 0.05), (0.0, ce.Fourier(0.5, 0.01, sin=(0.02,)))])
+def test_mirrored_crawler_negates_the_velocity_with_gravity_and_load(slope, load):
+    c = ex.default_crawler()
+    crawler = dataclasses.replace(c, slope=slope, load=load)
+    fwd, back = ce.limit_cycle(crawler), ce.limit_cycle(crawler.mirrored())
+    assert abs(fwd.average_velocity) > 1e-4
+    assert back.average_velocity == pytest.approx(-fwd.average_velocity, rel=1e-9)
