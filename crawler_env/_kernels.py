@@ -285,24 +285,31 @@ def build_tables(raw):
 
 
 @njit(cache=True, error_model="numpy")
-def _psi_find(u, uu, i, n, vtol):
+def _psi_find(u, uu, i, n, vtol, hint):
     """Cell of contact i's Stribeck table (knots uu[i, :n]) holding slip u: -1 below the table, n - 1
     above it, else j with uu[j] <= u < uu[j + 1]; and the knot u sits on (within vtol), or -1. On a
-    knot the cell is the one above it (``_psi_terms`` picks the side the motion takes)."""
+    knot the cell is the one above it (``_psi_terms`` picks the side the motion takes). ``hint``: the
+    cell of the last call (slips move a cell at a time between events: checked first)."""
     if u < uu[i, 0] - vtol:
         return -1, -1
     if u > uu[i, n - 1] + vtol:
         return n - 1, -1
-    lo = 0
-    hi = n - 1
-    while hi - lo > 1:
-        mid = (lo + hi) // 2
-        if uu[i, mid] <= u:
-            lo = mid
-        else:
-            hi = mid
-    if u >= uu[i, hi]:
-        lo = hi
+    lo = -1
+    for j in (hint, hint - 1, hint + 1):
+        if 0 <= j < n - 1 and uu[i, j] <= u < uu[i, j + 1]:
+            lo = j
+            break
+    if lo < 0:
+        lo = 0
+        hi = n - 1
+        while hi - lo > 1:
+            mid = (lo + hi) // 2
+            if uu[i, mid] <= u:
+                lo = mid
+            else:
+                hi = mid
+        if u >= uu[i, hi]:
+            lo = hi
     for q in (lo, lo + 1):
         if q < n and abs(u - uu[i, q]) <= vtol:
             return q, q
@@ -353,7 +360,7 @@ def _psi_terms(v, s, k, D, P, R, z1, s1, z2, s2, S, vdot, A, beta, b):
             continue
         o = _CW * i
         n = psn[i]
-        j, q = _psi_find(v + D[k, o + _W0] + D[k, o + _SIG] * s, psu, i, n, vtol)
+        j, q = _psi_find(v + D[k, o + _W0] + D[k, o + _SIG] * s, psu, i, n, vtol, cell[i])
         cell[i] = j
         knot[i] = q
         dA, dbeta, db = _psi_add(k, D, i, j, s, sc, psu, psv, n)
@@ -482,7 +489,9 @@ def _next_root(fc, g, beta, b, sig, tmax, on):
     elif beta != 0.0:
         tstar = -(g + sig) / beta
     if on or fc == 0.0:
-        if not (0.0 < tstar < tmax):
+        # the slip leaves zero; it comes back only after its extremum, and an extremum within round-off
+        # of now is a tangential departure (a release at the friction limit), not a return
+        if not (1e-12 * tmax < tstar < tmax):
             return _INF
         fs, _ = _slip(fc, g, beta, b, sig, tstar)
         if fs == 0.0:

@@ -179,23 +179,29 @@ def bingham(mu: ScheduleLike, c: ScheduleLike) -> FrictionLaw:
     return FrictionLaw(mu_plus=mu, mu_minus=mu, c_plus=c, c_minus=c)
 
 
-def stribeck(mu_static: float, mu_kinetic: float, v_stribeck: float, c: ScheduleLike = 0.0, knots: int = 257) -> FrictionLaw:
+def stribeck(mu_static: float, mu_kinetic: float, v_stribeck: float, c: ScheduleLike = 0.0, knots: int = 97) -> FrictionLaw:
     """Stribeck friction: static level ``mu_static`` at rest, decaying to ``mu_kinetic``.
 
     ``F(u) = -sign(u) (mu_k + (mu_s - mu_k) exp(-(u / v_s)^2)) - c u``, written as dry
     friction ``mu_s`` plus ``psi(u) = sign(u) (mu_s - mu_k) (1 - exp(-(u / v_s)^2))``,
-    tabulated on ``knots`` points of ``[-4 v_s, 4 v_s]`` (the solver integrates the table
-    exactly, a knot is an event: 257 knots keep ``psi`` within 2.5e-4 of the drop
-    ``mu_s - mu_k``; beyond the table ``psi`` is constant, off by ``exp(-16)`` of it).
+    tabulated on ``knots`` points of ``[-4 v_s, 4 v_s]`` placed where ``psi`` curves (spacing
+    as ``|psi''|^(-1/2)``, which equidistributes the interpolation error) and one at zero slip.
+    The solver integrates the table exactly, a knot is an event: 97 knots keep ``psi`` within
+    2.5e-4 of the drop ``mu_s - mu_k``; beyond the table ``psi`` is constant (off by ``exp(-16)``).
     """
     if not (np.isfinite(mu_static) and np.isfinite(mu_kinetic) and 0 <= mu_kinetic <= mu_static):
         raise ValueError("stribeck needs finite 0 <= mu_kinetic <= mu_static")
     if not np.isfinite(v_stribeck) or v_stribeck <= 0:
         raise ValueError(f"v_stribeck must be positive, got {v_stribeck!r}")
+    n = check.count("knots", knots, 3, 100_001)
     delta = mu_static - mu_kinetic
-    table = StribeckTable.from_function(
-        lambda u: np.sign(u) * delta * (1.0 - np.exp(-((u / v_stribeck) ** 2))), -4 * v_stribeck, 4 * v_stribeck, knots
-    )
+    x = np.linspace(-4.0, 4.0, 8001)
+    density = np.sqrt(2.0 * np.abs(1.0 - 2.0 * x**2) * np.exp(-(x**2)) + 0.02)
+    cdf = np.concatenate([[0.0], np.cumsum(0.5 * (density[1:] + density[:-1]) * np.diff(x))])
+    u = np.interp(np.linspace(0.0, cdf[-1], n + 1 - n % 2), cdf, x)  # symmetric, odd: the middle knot is 0
+    u[u.size // 2] = 0.0
+    u = np.unique(u) * v_stribeck
+    table = StribeckTable(tuple(u), tuple(np.sign(u) * delta * (1.0 - np.exp(-((u / v_stribeck) ** 2)))))
     return FrictionLaw(mu_plus=mu_static, mu_minus=mu_static, c_plus=c, c_minus=c, psi=table)
 
 
