@@ -9,8 +9,10 @@ affine in ``v`` and ``t`` and the flow ``v' = A + beta t - b v`` has a closed fo
 is a slip reaching zero (a closed form for dry friction, a bracketed Newton iteration when
 viscous parts curve the flow); there the contact passes or, when ``G`` jumps across the
 rate ``-w_i'`` and the friction holds it, sticks exactly (``v = -w_i(t)``) until another
-zero-slip velocity crosses it or the friction bound reaches ``-w_i'``. No smoothing, no
-tolerance in the dynamics. The derivative of the Poincare map is propagated alongside
+zero-slip velocity crosses it or the friction bound reaches ``-w_i'``. A Stribeck part is affine
+on each cell of its table, and a slip reaching a knot is an event too. No smoothing; stick and
+zero-slip tests absorb round-off only (``ROUNDOFF`` of the step's scales). Contacts tied on a
+step (equal slip offsets) are merged into one. The derivative of the Poincare map is propagated alongside
 (``exp(-b tau)`` on each segment, the saltation ratio of the slip rates at each crossing,
 0 once a contact sticks).
 

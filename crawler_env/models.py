@@ -187,7 +187,9 @@ class DiscreteCrawler:
         differences of absolute positions, so masses that move together get bit-identical offsets."""
         t0 = np.asarray(t0, dtype=float)
         t1 = np.asarray(t1, dtype=float)
-        rates = np.stack([s.rate(t0, t1) for s in self._shape_schedules], axis=-1)
+        rates = np.stack([s.rate(t0, t1) for s in self._shape_schedules] or [np.zeros(t0.shape)], axis=-1)
+        if self.links is not None and not self.links:  # one mass: nothing moves relative to it
+            rates = rates[:, :0]
         if self.links is not None:
             rates = np.concatenate([np.zeros((t0.size, 1)), np.cumsum(rates, axis=-1)], axis=-1)
         m = np.asarray(self.masses)
@@ -197,7 +199,7 @@ class DiscreteCrawler:
         """``z_i(t)``: positions relative to the barycentre, m, shape (len(t), n)."""
         t = np.asarray(t, dtype=float)
         if self.links is not None:
-            lengths = np.stack([s(t) for s in self.links], axis=-1)
+            lengths = np.stack([s(t) for s in self.links], axis=-1) if self.links else np.zeros(t.shape + (0,))
             x = np.concatenate([np.zeros(t.shape + (1,)), np.cumsum(lengths, axis=-1)], axis=-1)
         else:
             x = np.stack([s(t) for s in self.positions], axis=-1)

@@ -12,6 +12,7 @@ from hypothesis import strategies as st
 
 import crawler_env as ce
 from crawler_env.gaits import DiscreteGaitSpace
+from crawler_env.schedules import as_schedule
 
 finite = dict(allow_nan=False, allow_infinity=False)
 
@@ -140,9 +141,9 @@ def test_rigid_sub_chain_equals_one_merged_mass(crawler, data):
     centre = float(group @ x / group.sum()) if group.sum() > 0 else 0.0
     new_links = links[:first] + links[last:]
     if first > 0:
-        new_links[first - 1] = ce.Affine(ce.Sum((ce.as_schedule(new_links[first - 1], crawler.period, "l"),)), 1.0, centre)
+        new_links[first - 1] = ce.Affine(ce.Sum((as_schedule(new_links[first - 1], crawler.period, "l"),)), 1.0, centre)
     if last < n - 1:
-        new_links[first] = ce.Affine(ce.Sum((ce.as_schedule(new_links[first], crawler.period, "l"),)), 1.0, x[-1] - centre)
+        new_links[first] = ce.Affine(ce.Sum((as_schedule(new_links[first], crawler.period, "l"),)), 1.0, x[-1] - centre)
     merged = ce.DiscreteCrawler(
         masses=tuple(masses[:first]) + (float(group.sum()),) + tuple(masses[last + 1 :]),
         friction=list(crawler.friction[:first])
