@@ -7,6 +7,8 @@ from dataclasses import dataclass
 import gymnasium as gym
 import numpy as np
 
+from crawler_env import limit_cycles
+
 from .convergence import ConvergenceCheck, convergence_check
 
 
@@ -42,6 +44,9 @@ def evaluate_gait(policy, env_id: str, env_kwargs: dict | None = None, seed: int
     else:
         sampled = base.crawler(action, base._context).sample(base.n_steps)
     check = convergence_check(sampled)
-    return GaitReport(
-        action, float(info["velocity_low"]), (float(info["velocity_low"]), float(info["velocity_high"])), float(reward), check
-    )
+    if "velocity_low" in info:
+        low, high = float(info["velocity_low"]), float(info["velocity_high"])
+    else:  # a closed-loop env rewards one period: the chosen gait held fixed, as a gait env would report it
+        lc = limit_cycles(sampled, strict=False)[0]
+        low, high = lc.velocity_range
+    return GaitReport(action, low, (low, high), float(reward), check)
