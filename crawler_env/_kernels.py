@@ -217,13 +217,14 @@ def fill_tables(g, raw, D, sps):
     wm = w[g]
     hg = hs[g]
     stri = False
+    inv_f = 0.0
     for k in range(N):
         kp = k - 1 if k > 0 else N - 1
         kn = k + 1 if k + 1 < N else 0
         h = hg[k]
         back = not kink[g, k]
         ahead = not kink[g, kn]
-        inv_b = 2.0 / (hg[kp] + h)
+        inv_b = inv_f if k > 0 else 2.0 / (hg[kp] + h)  # the previous step's distance ahead
         inv_f = 2.0 / (h + hg[kn])
         inv_c = 1.0 / (0.5 * hg[kp] + h + 0.5 * hg[kn])
         Bk = load[g, k]
@@ -452,7 +453,7 @@ def _coeffs(v, s, k, D, P, R, z1, s1, z2, s2):
     return A, beta, b
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, inline="always", error_model="numpy")
 def _G(v, s, k, D, P, R, z1, s1, z2, s2, S, vdot):
     """G near (v, s) as ``_coeffs``, Stribeck terms included (while no Stribeck slip leaves its table
     cell). ``S``: the Stribeck data (``_run``); ``vdot``: see ``_psi_terms``."""
@@ -842,7 +843,10 @@ def _run(v, periods, D, stri, sps, psu, psv, psn, rec, mode):
             max_events += 4 * psn[i]  # a slip may sweep a whole table within a step
     # Stribeck data: the cell and knot of each slip, rewritten by every _G call; None (a compile-time
     # branch: the dry path is compiled without any of it) when the gait has no Stribeck part
-    S = (stri, sps, psu, psv, psn, np.zeros(P, dtype=np.int64), np.full(P, -1, dtype=np.int64))
+    if stri:
+        S = (stri, sps, psu, psv, psn, np.zeros(P, dtype=np.int64), np.full(P, -1, dtype=np.int64))
+    else:  # never read (the dry _step gets None): no allocation for an evaluation that may last a few steps
+        S = (stri, sps, psu, psv, psn, psn, psn)
     x = 0.0
     d = 1.0
     for q in range(periods):
