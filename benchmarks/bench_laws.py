@@ -2,8 +2,7 @@
 
 Dry friction takes the monotone path (Newton on g, certified by probes); Stribeck laws iterate the
 Poincare map from both dissipation bounds and from probes, in compiled code with a guarded Newton
-jump; ``from_rest`` on non-unique (drifting) dry gaits iterates from rest. Best of ``--repeats``
-process-time runs and their spread.
+jump. Best of ``--repeats`` process-time runs and their spread.
 
     python benchmarks/bench_laws.py [--gaits 200] [--repeats 5]
 """
@@ -33,7 +32,6 @@ LAWS = {
     "bingham": lambda: [ce.bingham(0.3, 0.05)] * 3,
     "stribeck (v_s = 0.02 m/s)": lambda: [ce.stribeck(0.5, 0.3, 0.02, c=0.01)] * 3,
     "stribeck steep (v_s = 2e-4 m/s)": lambda: [ce.stribeck(0.5, 0.1, 2e-4), ce.anisotropic_dry(0.2, 0.5), ce.dry(0.3)],
-    "dry non-unique, from rest": lambda: [ce.dry(0.3)] * 3,
 }
 
 
@@ -56,8 +54,6 @@ def main() -> None:
     for name, laws in LAWS.items():
         crawlers = []
         for ls in links:
-            if name.startswith("dry non-unique"):  # triangle strokes and isotropic dry friction: a neutral family
-                ls = [ce.triangle_wave(0.5, 0.025, 0.035 + 0.01 * abs(float(ls[0].sin[0])) / 0.01, rise=0.5)] * 2
             crawlers.append(ce.DiscreteCrawler(masses=(0.1, 0.1, 0.1), friction=laws(), period=0.5, links=ls))
         sampled = ce.solver.as_sampled(crawlers)
         ce.limit_cycles(crawlers[:2])  # compile outside the timing
