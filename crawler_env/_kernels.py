@@ -166,12 +166,19 @@ def _absorb(k, D, P, i, j):
 
 @njit(cache=True, inline="always")
 def _has_ties(k, D, P, vtol):
-    """Whether two contacts are tied on step k (every pair: few contacts; many always go to the merge)."""
+    """Whether two contacts with a breakpoint at zero slip are tied on step k (a contact without one,
+    isotropic viscous or frictionless, has no events to clash). Every pair for few contacts; with many
+    (bodies), any two such contacts send the step to the merge."""
     if P > 16:
-        return True
+        n = 0
+        for i in range(P):
+            n += D[k, _CW * i + _BP] != 0.0
+        return n > 1
     for i in range(P):
+        if D[k, _CW * i + _BP] == 0.0:
+            continue
         for j in range(i + 1, P):
-            if _tied(k, D, i, j, vtol):
+            if D[k, _CW * j + _BP] != 0.0 and _tied(k, D, i, j, vtol):
                 return True
     return False
 
@@ -569,7 +576,8 @@ def _sticks(k, D, P, R, c, gp, gm, sig):
     if c < P and D[k, _CW * c + _MP] + D[k, _CW * c + _MM] <= 0.0:
         return False
     atol = D[k, _col(P, R, _ATOL)]
-    return gm > gp and gp - atol <= -sig <= gm + atol
+    # a real jump (not round-off at a ramp end, where G is continuous) and -w' inside it
+    return gm - gp > atol and gp - atol <= -sig <= gm + atol
 
 
 @njit(cache=True, error_model="numpy")

@@ -178,3 +178,14 @@ def test_mirrored_crawler_negates_the_velocity_with_gravity_and_load(slope, load
     fwd, back = ce.limit_cycle(crawler), ce.limit_cycle(crawler.mirrored())
     assert abs(fwd.average_velocity) > 1e-4
     assert back.average_velocity == pytest.approx(-fwd.average_velocity, rel=1e-9)
+
+
+# -- a continuous ramp end is not a jump: round-off there must not stick the body ----------------------------------
+
+
+@pytest.mark.parametrize("cells,middle_mu,a,period", [(96, 0.2, 1.0, 1.0), (144, 0.5, 0.8, 1.3), (24, 0.35, 1.2, 0.7)])
+def test_body_with_positive_friction_contracts_at_the_paper_rate_for_any_cell_count(cells, middle_mu, a, period):
+    lc = ce.limit_cycle(ex.body_dry(a=a, period=period, middle_mu=middle_mu, cells=cells))
+    assert lc.unique
+    assert lc.alpha == pytest.approx(0.0, abs=1e-12)
+    assert lc.derivative == pytest.approx(np.exp(-middle_mu * period / a), rel=1e-9)
