@@ -2,7 +2,7 @@
 
     python train.py                      # default: PPO on crawler_env/DiscreteGait-v0, a few minutes
     python train.py --algo cma --timesteps 4096 --out runs/cma
-    python train.py --env-kwargs '{"slope_range": [0, 0.05]}' --force
+    python train.py --env-kwargs '{"slope_range": [0, 0.05]}' --out runs/slope
 
 Writes into --out: the model, metrics.json, gait.json, report.png; prints a summary table.
 """
@@ -45,7 +45,7 @@ _FIELD_DOCS = {
     "n_envs": "parallel envs",
     "out": "output folder",
     "resume": "continue from the last checkpoint",
-    "force": "overwrite an existing output folder",
+    "force": "replace an existing output folder (only a previous run of train.py)",
     "eval_freq": "evaluate every this many timesteps",
     "checkpoint_freq": "checkpoint every this many timesteps",
     "baselines": "also run CMA-ES and random search",

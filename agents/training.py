@@ -67,12 +67,32 @@ class TrainOptions:
             raise ValueError(f"the {self.algo} baseline needs a batched gait env; {self.env} has none")
 
 
+RUN_FILES = frozenset({"model.zip", "metrics.json", "gait.json", "report.png", "curve.json", "checkpoints"})
+"""What a run of train.py writes into its folder: the only entries ``--force`` may delete."""
+
+
+def _check_replaceable(out: Path) -> None:
+    """``--force`` replaces only a previous run of train.py: never the working directory, a folder above
+    it, the home directory, or a folder holding anything train.py did not write."""
+    here, target = Path.cwd().resolve(), out.resolve()
+    if target == here or target in here.parents or target == Path.home().resolve() or target == Path(target.anchor):
+        raise FileExistsError(f"--force will not replace {target}: it is the working, home or root directory or above it")
+    foreign = sorted(p.name for p in out.iterdir() if p.name not in RUN_FILES)
+    if foreign:
+        raise FileExistsError(f"--force will not replace {out}: it holds files train.py did not write ({', '.join(foreign[:5])})")
+
+
 def prepare_output(opts: TrainOptions) -> Path:
     """Create ``out``; refuse to overwrite it without ``--resume`` or ``--force`` (nothing is lost)."""
     out = Path(opts.out)
+    if not str(opts.out).strip():
+        raise ValueError("--out must name a folder")
+    if out.exists() and not out.is_dir():
+        raise FileExistsError(f"--out {out} is a file, not a folder")
     if out.exists() and any(out.iterdir()) and not opts.resume:
         if not opts.force:
             raise FileExistsError(f"{out} exists and is not empty: pass --resume to continue or --force to overwrite")
+        _check_replaceable(out)
         shutil.rmtree(out)
     if opts.resume and not (out / "checkpoints").exists():
         raise FileNotFoundError(f"--resume: no checkpoints in {out}")

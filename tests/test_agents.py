@@ -95,3 +95,27 @@ def test_convergence_check_on_th_dmonot_reg_gait_is_unique():
     chk = convergence_check(ex.default_crawler().sample(256))
     assert chk.unique and chk.agrees and chk.converges_regardless
     assert chk.finite_time.any()
+
+
+def test_force_replaces_only_a_previous_run(tmp_path, monkeypatch):
+    from agents.training import prepare_output
+
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "keep.txt").write_text("mine")
+    for out in ("", ".", str(tmp_path), str(tmp_path.parent)):
+        with pytest.raises((ValueError, FileExistsError)):
+            prepare_output(TrainOptions(out=out, force=True))
+    assert (tmp_path / "keep.txt").read_text() == "mine"
+    foreign = tmp_path / "notes"
+    foreign.mkdir()
+    (foreign / "thesis.tex").write_text("x")
+    with pytest.raises(FileExistsError, match="did not write"):
+        prepare_output(TrainOptions(out=str(foreign), force=True))
+    assert (foreign / "thesis.tex").exists()
+    run = tmp_path / "run"
+    (run / "checkpoints").mkdir(parents=True)
+    (run / "metrics.json").write_text("{}")
+    assert prepare_output(TrainOptions(out=str(run), force=True)) == run
+    assert not (run / "metrics.json").exists() and (run / "checkpoints").is_dir()
+    with pytest.raises(FileExistsError, match="is a file"):
+        prepare_output(TrainOptions(out=str(tmp_path / "keep.txt"), force=True))
