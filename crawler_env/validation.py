@@ -11,7 +11,7 @@ import operator
 
 import numpy as np
 
-__all__ = ["finite", "finite_array", "positive", "non_negative", "period", "count", "slope", "contexts", "MAX_PERIOD"]
+__all__ = ["finite", "finite_array", "positive", "period", "count", "slope", "contexts", "MAX_PERIOD"]
 
 MAX_PERIOD = 1e6
 """Largest accepted period, s: beyond it a period's steps cannot be resolved in double precision."""
@@ -56,13 +56,6 @@ def positive(name: str, value: object) -> float:
     out = finite(name, value)
     if out <= 0:
         raise ValueError(f"{name} must be positive, got {value!r}")
-    return out
-
-
-def non_negative(name: str, value: object) -> float:
-    out = finite(name, value)
-    if out < 0:
-        raise ValueError(f"{name} must be non-negative, got {value!r}")
     return out
 
 
