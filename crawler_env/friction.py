@@ -189,10 +189,10 @@ def stribeck(mu_static: float, mu_kinetic: float, v_stribeck: float, c: Schedule
     The solver integrates the table exactly, a knot is an event: 97 knots keep ``psi`` within
     2.5e-4 of the drop ``mu_s - mu_k``; beyond the table ``psi`` is constant (off by ``exp(-16)``).
     """
-    if not (np.isfinite(mu_static) and np.isfinite(mu_kinetic) and 0 <= mu_kinetic <= mu_static):
+    mu_static, mu_kinetic = check.finite("mu_static", mu_static), check.finite("mu_kinetic", mu_kinetic)
+    if not 0 <= mu_kinetic <= mu_static:
         raise ValueError("stribeck needs finite 0 <= mu_kinetic <= mu_static")
-    if not np.isfinite(v_stribeck) or v_stribeck <= 0:
-        raise ValueError(f"v_stribeck must be positive, got {v_stribeck!r}")
+    v_stribeck = check.positive("v_stribeck", v_stribeck)
     n = check.count("knots", knots, 3, 100_001)
     delta = mu_static - mu_kinetic
     x = np.linspace(-4.0, 4.0, 8001)
