@@ -907,9 +907,9 @@ def iterate_orbits(v0, v_lo, v_hi, v_tol, zero_tol, max_periods, accelerate, D, 
     An orbit settles when ``|Phi(v) - v| / (1 - Phi'(v)) <= v_tol`` (the distance to the fixed
     point the local linear model predicts), or exactly, when a contact stuck on the way
     (``Phi' = 0``) and ``|Phi(v) - v| <= zero_tol``. With ``accelerate``, an orbit whose last two
-    periods show the same contraction (``Phi'`` within 1% of ``1 - Phi'``, same direction) jumps
-    9/10 of the way to the predicted fixed point; a jump that crosses it is undone (the plain
-    orbit goes on, unaccelerated), so the orbit approaches its limit from the side it came from.
+    periods show about the same contraction (``Phi'`` within 10% of ``1 - Phi'``, same direction)
+    jumps 9/10 of the way to the predicted fixed point; a jump that crosses it is undone and the next
+    ones go half as far, so the orbit approaches its limit from the side it came from.
     Returns v at the start of each period, shape (m, max_periods + 1) (NaN after settling; with
     ``accelerate`` the jumps are in it), the limit, the displacement over the last period, the
     periods used, whether settled exactly, whether settled, and the status. Every cycle lies in
@@ -929,7 +929,7 @@ def iterate_orbits(v0, v_lo, v_hi, v_tol, zero_tol, max_periods, accelerate, D, 
         hist[j, 0] = v
         d_prev = np.nan
         g_prev = 0.0
-        fast = accelerate
+        frac = 0.9 if accelerate else 0.0  # the share of the predicted way a jump takes; halved when one overshoots
         for p in range(1, max_periods + 1):
             vT, dx, d, st = _run(v, 1, D, stri, sps, psu, psv, psn, none, MODE_PLAIN)
             if st != STATUS_OK:
@@ -941,15 +941,15 @@ def iterate_orbits(v0, v_lo, v_hi, v_tol, zero_tol, max_periods, accelerate, D, 
                 limit[j], disp[j], used[j], exact[j], done[j] = v, dx, p, settled, True
                 break
             nxt = vT
-            if fast and d < 1.0 and g * g_prev > 0.0 and abs(d - d_prev) <= 0.01 * (1.0 - d):
-                jump = v + 0.9 * g / (1.0 - d)
+            if frac > 0.1 and d < 1.0 and g * g_prev > 0.0 and abs(d - d_prev) <= 0.1 * (1.0 - d):
+                jump = v + frac * g / (1.0 - d)
                 vJ, _, _, st = _run(jump, 1, D, stri, sps, psu, psv, psn, none, MODE_PLAIN)
                 if st != STATUS_OK:
                     return hist, limit, disp, used, exact, done, st
                 if (vJ - jump) * g > 0.0:
                     nxt = jump
                 else:
-                    fast = False
+                    frac *= 0.5
             d_prev = d
             g_prev = g
             v = nxt

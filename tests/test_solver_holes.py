@@ -189,3 +189,16 @@ def test_body_with_positive_friction_contracts_at_the_paper_rate_for_any_cell_co
     assert lc.unique
     assert lc.alpha == pytest.approx(0.0, abs=1e-12)
     assert lc.derivative == pytest.approx(np.exp(-middle_mu * period / a), rel=1e-9)
+
+
+@pytest.mark.parametrize("slope,c", [(-0.02, 0.05), (-0.04, 0.05), (-0.03, 0.12)])
+def test_slowly_contracting_stribeck_cycle_far_from_rest_converges_at_the_defaults(slope, c):
+    # downhill, a cycle of several m/s with Phi' ~ 0.97 there: the plain orbit from v_- needs ~900 periods
+    links = [ce.Fourier(0.5, 0.1, sin=(0.05,))]
+    laws = [ce.stribeck(0.2, 0.05, 0.005, c=0.03), ce.viscous(c)]
+    crawler = ce.DiscreteCrawler(masses=(0.6, 0.9), friction=laws, period=0.5, links=links, slope=slope)
+    lc = ce.limit_cycle(crawler)
+    assert lc.converged and len(lc.cycles) == 1 and 0.9 < lc.derivative < 1.0
+    rep = ce.converge(crawler, list(lc.bounds), lc, tol=ce.Tolerances(max_periods=5000))
+    assert rep.all_converged and rep.periods.max() > 400  # what the search would have needed without jumps
+    np.testing.assert_allclose(rep.limit, lc.alpha, atol=1e-8)
