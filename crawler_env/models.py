@@ -29,9 +29,6 @@ DEFAULT_STEPS = 256
 _CHECK_STEPS = 1024
 
 
-_finite_scalar = check.finite
-_period = check.period
-
 MAX_STEPS = 1 << 20
 """Most steps per period accepted by ``sample``."""
 
@@ -111,13 +108,13 @@ class DiscreteCrawler:
     slope: float = 0.0
 
     def __post_init__(self) -> None:
-        masses = np.asarray([_finite_scalar("masses", m) for m in self.masses], dtype=float)
+        masses = np.asarray([check.finite("masses", m) for m in self.masses], dtype=float)
         if masses.size < 1 or np.any(masses < 0):
             raise ValueError(f"masses must be non-negative, got {masses.tolist()}")
         if masses.sum() <= 0:
             raise ValueError("the total mass must be positive (masses are all zero)")
         object.__setattr__(self, "masses", tuple(masses.tolist()))
-        period = _period(self.period)
+        period = check.period(self.period)
         object.__setattr__(self, "period", period)
         n = masses.size
         laws = (self.friction,) * n if isinstance(self.friction, FrictionLaw) else tuple(self.friction)
@@ -310,11 +307,11 @@ class ContinuousCrawler:
     cells: int = 48
 
     def __post_init__(self) -> None:
-        a, b = (_finite_scalar("body", x) for x in self.body)
+        a, b = (check.finite("body", x) for x in self.body)
         if not b > a:
             raise ValueError(f"body must be an interval (xi_a, xi_b) with xi_a < xi_b, got {self.body!r}")
         object.__setattr__(self, "body", (a, b))
-        object.__setattr__(self, "period", _period(self.period))
+        object.__setattr__(self, "period", check.period(self.period))
         object.__setattr__(self, "cells", check.count("cells", self.cells, 1, 1 << 16))
         rho = self._cell_density()
         if np.any(rho < 0) or not np.all(np.isfinite(rho)):
@@ -352,7 +349,7 @@ class ContinuousCrawler:
     def _cell_density(self) -> np.ndarray:
         if callable(self.density):
             return np.asarray(self.density(self._mid), dtype=float) * np.ones_like(self._mid)
-        rho = _finite_scalar("density", self.density)
+        rho = check.finite("density", self.density)
         return np.full(self._mid.shape, rho)
 
     def _field(self, name: str, f: float | DensityFunc, t: np.ndarray) -> np.ndarray:
@@ -360,7 +357,7 @@ class ContinuousCrawler:
         if callable(f):
             out = np.broadcast_to(np.asarray(f(t, xi), dtype=float), (t.shape[0], xi.shape[1]))
         else:
-            out = np.full((t.shape[0], xi.shape[1]), _finite_scalar(name, f))
+            out = np.full((t.shape[0], xi.shape[1]), check.finite(name, f))
         if not np.all(np.isfinite(out)):
             raise ValueError(f"{name} returned non-finite values")
         return out

@@ -33,9 +33,6 @@ __all__ = [
 ]
 
 
-_finite = check.finite_array
-
-
 def _positive_period(period: float | None) -> float | None:
     return None if period is None else check.period(period)
 
@@ -110,8 +107,8 @@ class Fourier(Schedule):
     def __post_init__(self) -> None:
         object.__setattr__(self, "period", _positive_period(self.period))
         object.__setattr__(self, "mean", check.finite("mean", self.mean))
-        a = tuple(float(x) for x in _finite("cos", np.atleast_1d(self.cos)).ravel()) if len(self.cos) else ()
-        b = tuple(float(x) for x in _finite("sin", np.atleast_1d(self.sin)).ravel()) if len(self.sin) else ()
+        a = tuple(float(x) for x in check.finite_array("cos", np.atleast_1d(self.cos)).ravel()) if len(self.cos) else ()
+        b = tuple(float(x) for x in check.finite_array("sin", np.atleast_1d(self.sin)).ravel()) if len(self.sin) else ()
         k = max(len(a), len(b))
         object.__setattr__(self, "cos", a + (0.0,) * (k - len(a)))
         object.__setattr__(self, "sin", b + (0.0,) * (k - len(b)))
@@ -148,8 +145,8 @@ class PiecewiseLinear(Schedule):
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "period", _positive_period(self.period))
-        times = _finite("times", self.times).ravel()
-        values = _finite("values", self.values).ravel()
+        times = check.finite_array("times", self.times).ravel()
+        values = check.finite_array("values", self.values).ravel()
         if times.size == 0 or times.size != values.size:
             raise ValueError("times and values must be non-empty and of equal length")
         if np.any(np.diff(times) <= 0) or times[0] < 0 or times[-1] >= self.period:
@@ -333,7 +330,7 @@ class FunctionSchedule(Schedule):
         if not 0 <= rtol < 1:
             raise ValueError(f"rtol must lie in [0, 1), got {self.rtol!r}")
         object.__setattr__(self, "rtol", rtol)
-        kinks = _finite("kinks", self.kinks).ravel()
+        kinks = check.finite_array("kinks", self.kinks).ravel()
         if np.any(np.diff(kinks) <= 0) or (kinks.size and (kinks[0] < 0 or kinks[-1] >= self.period)):
             raise ValueError("kinks must increase strictly inside [0, period)")
         object.__setattr__(self, "kinks", tuple(kinks.tolist()))
