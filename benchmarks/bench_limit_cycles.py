@@ -5,7 +5,7 @@ At ``--steps`` steps per period (512: every gait of the accuracy sample within 1
 what a user would write instead, scipy's LSODA on tanh-smoothed friction, simulated period
 after period from rest until the period-average velocity changes by less than 1e-6 (relative).
 
-    python benchmarks/bench_limit_cycles.py [--gaits 2000] [--steps 512] [--accuracy-gaits 20] [--baseline-gaits 3]
+    python benchmarks/bench_limit_cycles.py [--gaits 2000] [--steps 512] [--accuracy-gaits 20] [--baseline-gaits 3] [--repeats 5]
 """
 
 from __future__ import annotations
@@ -63,20 +63,25 @@ def main() -> None:
     ap.add_argument("--accuracy-gaits", type=int, default=20)
     ap.add_argument("--baseline-gaits", type=int, default=3)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--repeats", type=int, default=5, help="timed runs; the best CPU time counts")
     args = ap.parse_args()
     space = DiscreteGaitSpace()
     rng = np.random.default_rng(args.seed)
     actions = rng.uniform(-1, 1, (args.gaits, space.dim))
     n = args.steps
     space.limit_cycles(actions[:4], n_steps=n)  # compile (cached on disk after the first run)
-    t0 = time.perf_counter()
-    res = space.limit_cycles(actions, n_steps=n, from_rest=False)
-    t1 = time.perf_counter()
-    ours = args.gaits / (t1 - t0)
+    times = []
+    for _ in range(args.repeats):
+        t0 = time.process_time()
+        res = space.limit_cycles(actions, n_steps=n, from_rest=False)
+        times.append(time.process_time() - t0)
+    best = min(times)
+    ours = args.gaits / best
     print(
         f"crawler_env at {n} steps (space.limit_cycles: decode, sample, solve {CHUNK} gaits at a time): {args.gaits} "
-        f"gaits in {t1 - t0:.3f} s: {ours:.0f} limit cycles/s with verdict; unique {res.unique.mean():.3f}, "
-        f"converged {res.converged.mean():.3f}, mean Poincare-map evaluations {res.periods.mean():.1f}"
+        f"gaits in {best:.3f} s CPU (best of {args.repeats}, worst {max(times):.3f} s): {ours:.0f} limit cycles/s with "
+        f"verdict; unique {res.unique.mean():.3f}, converged {res.converged.mean():.3f}, mean Poincare-map evaluations "
+        f"{res.periods.mean():.1f}"
     )
     m = args.accuracy_gaits
     if m:

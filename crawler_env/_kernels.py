@@ -39,20 +39,28 @@ TABLE = """Columns of a table row (step k), for P point contacts and R ramp cell
                       over M: mu^+, mu^-, c^+, c^-, and 1.0 where the law has a breakpoint at zero slip
                       (dry, or c^+ != c^-). Contacts tied on the step (equal slip offsets: a rigid
                       group) are one contact: the first carries the summed friction, the others none
-    [9P + 4r, +4)     ramp cell r: lowest and highest zero-slip velocity (-max(wa, wb), -min(wa, wb)),
-                      then over M: mu^+, mu^-
-    9P + 4R + _LOAD   load / M
+    [9P, 9P + 2R)     the ramps' breakpoints: the distinct zero-slip velocities of the ends of ramp
+                      cells with friction (-wa, -wb: fixed over the step), sorted; m_k of them are used
+    [9P + 2R, +2R+1)  F_j, [9P + 4R + 1, +2R+1) b_j: the ramps' force over M is F_j - b_j (v - u_{j-1})
+                      between breakpoints j - 1 and j (j = 0: below all, F_0 = sum of mu^-, b_0 = 0;
+                      j = m_k: above all), so a velocity's ramp force costs a binary search and its
+                      next ramp event is one of two neighbours
+    9P + 6R + 2 + _LOAD   load / M
             + _GMAX   |load| plus every dry force, over M (the jump a stuck contact can follow, per s)
             + _H      the step's length h, s
             + _KINK   1.0 where the shape has a kink at the step's start (a stuck contact is not carried)
             + _ATOL   round-off of accelerations on the step (stick tests decide within it), m/s^2
             + _VTOL   round-off of velocities (a slip this small is zero; ties are decided within it), m/s
+            + _NRAMP  m_k, the number of ramp breakpoints
+            + _NEVENT the number of contacts with a breakpoint at zero slip, listed after the globals
+            + _A0, _BETA0, _B0  the other contacts' (isotropic viscous) force over M: A0 + BETA0 t - B0 v
+    [9P + 6R + 2 + _GLOBAL, + P)  the contacts with a breakpoint at zero slip (the only ones with events)
 """
 
 _CW = 9  # columns per contact
 _W0, _SIG, _W1, _REP, _MP, _MM, _CP, _CM, _BP = range(_CW)
-_LOAD, _GMAX, _H, _KINK, _ATOL, _VTOL = range(6)
-_GLOBAL = 6  # columns after the contacts and ramps
+_LOAD, _GMAX, _H, _KINK, _ATOL, _VTOL, _NRAMP, _NEVENT, _A0, _BETA0, _B0 = range(11)
+_GLOBAL = 11  # columns after the contacts and ramps
 
 ROUNDOFF = 1e-12
 """Relative size of the round-off the stick and tie tests absorb (of the gait's velocity and force scales)."""
@@ -60,20 +68,58 @@ ROUNDOFF = 1e-12
 
 @njit(cache=True)
 def table_width(n_contacts, n_ramps):
-    return _CW * n_contacts + 4 * n_ramps + _GLOBAL
+    return (_CW + 1) * n_contacts + 6 * n_ramps + 2 + _GLOBAL
 
 
 @njit(cache=True, inline="always")
 def _dims(D, sps):
     P = sps.shape[1]
-    R = (D.shape[1] - _GLOBAL - _CW * P) // 4
+    R = (D.shape[1] - _GLOBAL - 2 - (_CW + 1) * P) // 6
     return P, R
 
 
 @njit(cache=True, inline="always")
 def _col(P, R, q):
     """Column of global quantity q (``_LOAD`` ...) in a table row."""
-    return _CW * P + 4 * R + q
+    return _CW * P + 6 * R + 2 + q
+
+
+@njit(cache=True, inline="always")
+def _ramp_u(P, j):
+    """Column of ramp breakpoint j (a zero-slip velocity, m/s)."""
+    return _CW * P + j
+
+
+@njit(cache=True, inline="always")
+def _ramp_force(k, D, P, R, J):
+    """The ramps' force over M between breakpoints J - 1 and J as (A, b), force A - b v; the table
+    holds its value just above breakpoint J - 1 (``_fill_ramps``)."""
+    b = D[k, _CW * P + 4 * R + 1 + J]
+    if J == 0:
+        return D[k, _CW * P + 2 * R], b
+    return D[k, _CW * P + 2 * R + J] + b * D[k, _ramp_u(P, J - 1)], b
+
+
+@njit(cache=True, inline="always")
+def _event_contact(k, D, P, R, n):
+    """The n-th contact with a breakpoint at zero slip on step k."""
+    return int(D[k, _col(P, R, _GLOBAL) + n])
+
+
+@njit(cache=True, inline="always")
+def _n_scanned(k, D, P, R, X):
+    """How many contacts an event scan visits: all of a plain chain's (``X`` None), else the listed ones."""
+    if X is None:
+        return P
+    return int(D[k, _col(P, R, _NEVENT)])
+
+
+@njit(cache=True, inline="always")
+def _scanned(k, D, P, R, n, X):
+    """The n-th contact of an event scan (see ``_n_scanned``); the scan skips those without a breakpoint."""
+    if X is None:
+        return n
+    return _event_contact(k, D, P, R, n)
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -203,6 +249,156 @@ def _merge_ties(k, D, P, vtol):
             rep = j
 
 
+@njit(cache=True, inline="always", error_model="numpy")
+def _list_events(k, D, P, R):
+    """List step k's contacts with a breakpoint at zero slip after the globals, and fold the others
+    (isotropic viscous or frictionless: G is affine in v across their zero slip) into A0, BETA0, B0."""
+    n = 0
+    a0 = 0.0
+    beta0 = 0.0
+    b0 = 0.0
+    base = _col(P, R, _GLOBAL)
+    for i in range(P):
+        o = _CW * i
+        if D[k, o + _BP] != 0.0:
+            D[k, base + n] = i
+            n += 1
+        elif D[k, o + _CP] != 0.0:
+            c = D[k, o + _CP]
+            a0 -= c * D[k, o + _W0]
+            beta0 -= c * D[k, o + _SIG]
+            b0 += c
+    D[k, _col(P, R, _NEVENT)] = n
+    D[k, _col(P, R, _A0)] = a0
+    D[k, _col(P, R, _BETA0)] = beta0
+    D[k, _col(P, R, _B0)] = b0
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _two_sum(s, c, x):
+    """Neumaier's compensated sum: (s, c) plus x. The ramps' running force and slope add terms that
+    cancel (a steep cell's slope enters and leaves again), which plain sums would leave behind."""
+    t = s + x
+    if abs(s) >= abs(x):
+        c += (s - t) + x
+    else:
+        c += (x - t) + s
+    return t, c
+
+
+@njit(cache=True, error_model="numpy")
+def _sort_runs(keys, order, tmp, bounds):
+    """Indices sorting ``keys`` into ``order`` by a natural merge sort: O(n log runs) for n keys made
+    of monotone runs. A body's ramp ends, listed along the body, are a smooth function sampled in
+    order, so they form a few runs (one between each two extrema of the slip offset). ``tmp``:
+    scratch of size n, ``bounds``: of size n + 1."""
+    n = keys.shape[0]
+    nr = 0
+    i = 0
+    while i < n:
+        j = i + 1
+        while j < n and keys[j] == keys[i]:
+            j += 1
+        down = j < n and keys[j] < keys[i]
+        while j < n and ((keys[j] <= keys[j - 1]) if down else (keys[j] >= keys[j - 1])):
+            j += 1
+        for q in range(i, j):
+            order[q] = i + j - 1 - q if down else q
+        bounds[nr] = i
+        nr += 1
+        i = j
+    bounds[nr] = n
+    src, dst = order, tmp
+    while nr > 1:
+        m = 0
+        for r in range(0, nr, 2):
+            a, mid = bounds[r], bounds[r + 1]
+            end = bounds[r + 2] if r + 2 <= nr else mid
+            x, y, q = a, mid, a
+            while x < mid and y < end:
+                if keys[src[y]] < keys[src[x]]:
+                    dst[q] = src[y]
+                    y += 1
+                else:
+                    dst[q] = src[x]
+                    x += 1
+                q += 1
+            while x < mid:
+                dst[q] = src[x]
+                x += 1
+                q += 1
+            while y < end:
+                dst[q] = src[y]
+                y += 1
+                q += 1
+            bounds[m] = a
+            m += 1
+        bounds[m] = n
+        nr = m
+        src, dst = dst, src
+    if src is not order:
+        order[:] = src
+
+
+@njit(cache=True, error_model="numpy")
+def _fill_ramps(k, D, P, R, wa, wb, rmp, rmm, inv, scratch):
+    """Step k's ramp breakpoints and the ramps' affine force between them (see ``TABLE``).
+
+    Ramp cell r's dry force over M is mu^- below its lower end lo = -max(wa, wb), -mu^+ above its
+    upper end hi, linear in between (slope (mu^+ + mu^-) / (hi - lo)); a cell with hi = lo (rigid on
+    the step) jumps there. Entry 2r is cell r's a end, 2r + 1 its b end: in the order of the body.
+    ``scratch``: ``_ramp_scratch(R)``."""
+    eu, ea, eb, order, tmp, bounds = scratch
+    a_s = 0.0
+    a_c = 0.0
+    for r in range(R):
+        mp = rmp[r] * inv
+        mm = rmm[r] * inv
+        ua, ub = -wa[r], -wb[r]
+        eu[2 * r], eu[2 * r + 1] = ua, ub
+        ea[2 * r], eb[2 * r], ea[2 * r + 1], eb[2 * r + 1] = 0.0, 0.0, 0.0, 0.0
+        if mp + mm <= 0.0:
+            continue
+        a_s, a_c = _two_sum(a_s, a_c, mm)
+        lo, hi = (2 * r, 2 * r + 1) if ua <= ub else (2 * r + 1, 2 * r)
+        if eu[hi] <= eu[lo]:
+            ea[hi] = -(mp + mm)  # a jump
+        else:
+            sl = (mm + mp) / (eu[hi] - eu[lo])
+            eb[lo], eb[hi] = sl, -sl  # the slope enters and leaves
+    _sort_runs(eu, order, tmp, bounds)
+    base_a = _CW * P + 2 * R
+    base_b = _CW * P + 4 * R + 1
+    D[k, base_a] = a_s + a_c
+    D[k, base_b] = 0.0
+    # the force is kept as its value just above each breakpoint, not as an intercept: a steep
+    # (nearly rigid) cell's intercept sl * u would leave its rounding in every interval above it
+    b_s = 0.0
+    b_c = 0.0
+    m = 0
+    for idx in order:
+        if ea[idx] == 0.0 and eb[idx] == 0.0:  # a cell without friction, or a rigid cell's other end
+            continue
+        u = eu[idx]
+        if m == 0 or u != D[k, _ramp_u(P, m - 1)]:
+            if m > 0:
+                a_s, a_c = _two_sum(a_s, a_c, -(b_s + b_c) * (u - D[k, _ramp_u(P, m - 1)]))
+            D[k, _ramp_u(P, m)] = u
+            m += 1
+        a_s, a_c = _two_sum(a_s, a_c, ea[idx])
+        b_s, b_c = _two_sum(b_s, b_c, eb[idx])
+        D[k, base_a + m] = a_s + a_c
+        D[k, base_b + m] = b_s + b_c
+    D[k, _col(P, R, _NRAMP)] = m
+
+
+@njit(cache=True)
+def _ramp_scratch(R):
+    """Scratch of ``_fill_ramps`` for R cells: keys and coefficients of the 2R ends, sort buffers."""
+    n = 2 * R
+    return np.empty(n), np.empty(n), np.empty(n), np.empty(n, np.int64), np.empty(n, np.int64), np.empty(n + 1, np.int64)
+
+
 @njit(cache=True, error_model="numpy")
 def fill_tables(g, raw, D, sps):
     """Gait g's packed table (see ``TABLE``) into D, shape (N, C), and its Stribeck scales over M
@@ -225,6 +421,7 @@ def fill_tables(g, raw, D, sps):
     hg = hs[g]
     stri = False
     inv_f = 0.0
+    scratch = _ramp_scratch(R)
     for k in range(N):
         kp = k - 1 if k > 0 else N - 1
         kn = k + 1 if k + 1 < N else 0
@@ -263,14 +460,15 @@ def fill_tables(g, raw, D, sps):
         vtol = ROUNDOFF * peak
         if _has_ties(k, D, P, vtol):
             _merge_ties(k, D, P, vtol)
+        _list_events(k, D, P, R)
         for r in range(R):
-            o = _CW * P + 4 * r
-            xa, xb, rp, rm = wa[g, k, r], wb[g, k, r], rmp[g, k, r], rmm[g, k, r]
-            D[k, o] = -(xa if xa > xb else xb)
-            D[k, o + 1] = -(xa if xa < xb else xb)
-            D[k, o + 2] = rp * inv
-            D[k, o + 3] = rm * inv
-            gmax += rp + rm
+            gmax += rmp[g, k, r] + rmm[g, k, r]
+        if R > 0:
+            _fill_ramps(k, D, P, R, wa[g, k], wb[g, k], rmp[g, k], rmm[g, k], inv, scratch)
+        else:  # no call (array arguments cost reference counting on every step)
+            D[k, _CW * P] = 0.0
+            D[k, _CW * P + 1] = 0.0
+            D[k, _col(P, R, _NRAMP)] = 0.0
         D[k, _col(P, R, _LOAD)] = Bk * inv
         D[k, _col(P, R, _GMAX)] = gmax * inv
         D[k, _col(P, R, _H)] = h
@@ -423,18 +621,49 @@ def _side(u, idx, z1, s1, z2, s2):
 
 
 @njit(cache=True, error_model="numpy")
-def _coeffs(v, s, k, D, P, R, z1, s1, z2, s2):
+def _ramp_interval(v, k, D, P, R, z1, s1, z2, s2):
+    """Ramp interval J of v on step k (between breakpoints J - 1 and J): a breakpoint v sits on (z1,
+    z2) takes its side; a breakpoint v equals otherwise takes side s1 (above when s1 is 0)."""
+    m = int(D[k, _col(P, R, _NRAMP)])
+    if P <= z1 < P + m:
+        return z1 - P + (1 if s1 > 0 else 0)
+    if P <= z2 < P + m:
+        return z2 - P + (1 if s2 > 0 else 0)
+    lo = 0
+    hi = m
+    while lo < hi:
+        mid = (lo + hi) // 2
+        if D[k, _ramp_u(P, mid)] < v:
+            lo = mid + 1
+        else:
+            hi = mid
+    if lo < m and D[k, _ramp_u(P, lo)] == v and s1 >= 0:
+        lo += 1
+    return lo
+
+
+@njit(cache=True, error_model="numpy")
+def _coeffs(v, s, k, D, P, R, z1, s1, z2, s2, X):
     """G without its Stribeck terms near (v, s) on step k: (A, beta, b) with G(v', s + t) = A + beta t - b v'
     while no slip changes sign.
 
-    Breakpoints are numbered: contact i, ramp r's lower end P + 2r, upper end P + 2r + 1; those v
-    sits on (z1, z2) take the sides s1, s2."""
-    L = _CW * P + 4 * R
-    A = D[k, L]
-    beta = 0.0
-    b = 0.0
-    for i in range(P):
+    Breakpoints are numbered: contact i, then ramp breakpoint j as P + j; those v sits on (z1, z2)
+    take the sides s1, s2. Costs the contacts with a breakpoint plus a binary search in the ramps.
+    ``X``: None for a plain chain (no ramps, no folded contacts: a compile-time branch keeps its
+    loop lean), else 1."""
+    if X is None:
+        A = D[k, _col(P, R, _LOAD)]
+        beta = 0.0
+        b = 0.0
+    else:
+        A = D[k, _col(P, R, _LOAD)] + D[k, _col(P, R, _A0)] + D[k, _col(P, R, _BETA0)] * s
+        beta = D[k, _col(P, R, _BETA0)]
+        b = D[k, _col(P, R, _B0)]
+    for n in range(_n_scanned(k, D, P, R, X)):
+        i = _scanned(k, D, P, R, n, X)
         o = _CW * i
+        if D[k, o + _BP] == 0.0:
+            continue
         w0 = D[k, o + _W0]
         sig = D[k, o + _SIG]
         if _side(v + w0 + sig * s, i, z1, s1, z2, s2) > 0:
@@ -445,26 +674,18 @@ def _coeffs(v, s, k, D, P, R, z1, s1, z2, s2):
             A += D[k, o + _MM] - D[k, o + _CM] * (w0 + sig * s)
             beta -= D[k, o + _CM] * sig
             b += D[k, o + _CM]
-    for r in range(R):
-        o = _CW * P + 4 * r
-        lo = D[k, o]
-        hi = D[k, o + 1]
-        if _side(v - hi, P + 2 * r + 1, z1, s1, z2, s2) > 0:
-            A -= D[k, o + 2]
-        elif _side(v - lo, P + 2 * r, z1, s1, z2, s2) < 0 or hi <= lo:
-            A += D[k, o + 3]
-        else:
-            sl = (D[k, o + 3] + D[k, o + 2]) / (hi - lo)
-            A += D[k, o + 3] + sl * lo
-            b += sl
+    if X is not None and R > 0:
+        ra, rb = _ramp_force(k, D, P, R, _ramp_interval(v, k, D, P, R, z1, s1, z2, s2))
+        A += ra
+        b += rb
     return A, beta, b
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _G(v, s, k, D, P, R, z1, s1, z2, s2, S, vdot):
+def _G(v, s, k, D, P, R, z1, s1, z2, s2, S, vdot, X):
     """G near (v, s) as ``_coeffs``, Stribeck terms included (while no Stribeck slip leaves its table
     cell). ``S``: the Stribeck data (``_run``); ``vdot``: see ``_psi_terms``."""
-    A, beta, b = _coeffs(v, s, k, D, P, R, z1, s1, z2, s2)
+    A, beta, b = _coeffs(v, s, k, D, P, R, z1, s1, z2, s2, X)
     if S is not None:
         return _psi_terms(v, s, k, D, P, R, z1, s1, z2, s2, S, vdot, A, beta, b)
     return A, beta, b
@@ -489,6 +710,16 @@ def _next_root(fc, g, beta, b, sig, tmax, on):
             return _INF
         t = -fc / rate
         return t if 0.0 < t <= tmax else _INF
+    if not on and fc != 0.0:
+        # |f'| <= |g| e + |beta| p1 + |sig| on [0, tmax] (e, p1 at their largest): a slip farther than
+        # that rate can carry it has no root here, and most candidates (far knots) end without a search
+        if b >= 0.0:
+            reach = (abs(g) + abs(beta) * tmax + abs(sig)) * tmax
+        else:
+            em1 = math.expm1(-b * tmax)
+            reach = (abs(g) * (1.0 + em1) + abs(beta) * em1 / -b + abs(sig)) * tmax
+        if abs(fc) > reach * (1.0 + 1e-12):
+            return _INF
     fend, _ = _slip(fc, g, beta, b, sig, tmax)
     tstar = -1.0
     if b != 0.0:
@@ -542,19 +773,12 @@ def _next_root(fc, g, beta, b, sig, tmax, on):
 
 
 @njit(cache=True, inline="always")
-def _ramp_cols(P, q):
-    """Columns of ramp end q (P + 2r: lower, P + 2r + 1: upper) and of its cell's mu^+ (mu^- follows)."""
-    o = _CW * P + 4 * ((q - P) // 2)
-    return o + (q - P) % 2, o + 2
-
-
-@njit(cache=True, inline="always")
 def _line(k, D, P, q):
     """Breakpoint q on step k as a zero-slip velocity -(w0 + sig t): (w0, sig, w at the step end)."""
     if q < P:
         o = _CW * q
         return D[k, o + _W0], D[k, o + _SIG], D[k, o + _W1]
-    end = -D[k, _ramp_cols(P, q)[0]]
+    end = -D[k, _ramp_u(P, q - P)]
     return end, 0.0, end
 
 
@@ -581,16 +805,37 @@ def _sticks(k, D, P, R, c, gp, gm, sig):
 
 
 @njit(cache=True, error_model="numpy")
-def _holds(v, s, k, D, P, R, c, j, sj, S):
+def _holds(v, s, k, D, P, R, c, j, sj, S, X):
     """Whether breakpoint c can stick at (v, s) (breakpoint j, also at zero slip, on side sj)."""
     _, sig, _ = _line(k, D, P, c)
-    Ap, _, bp = _G(v, s, k, D, P, R, c, 1, j, sj, S, -sig)
-    Am, _, bm = _G(v, s, k, D, P, R, c, -1, j, sj, S, -sig)
+    Ap, _, bp = _G(v, s, k, D, P, R, c, 1, j, sj, S, -sig, X)
+    Am, _, bm = _G(v, s, k, D, P, R, c, -1, j, sj, S, -sig, X)
     return _sticks(k, D, P, R, c, Ap - bp * v, Am - bm * v, sig)
 
 
+@njit(cache=True, inline="always", error_model="numpy")
+def _start_hit(v, k, D, P, R, vtol, X):
+    """The breakpoint whose zero-slip velocity v is within vtol of at the start of step k (the first
+    such contact, else the nearest ramp breakpoint), or -1."""
+    for n in range(_n_scanned(k, D, P, R, X)):
+        i = _scanned(k, D, P, R, n, X)
+        if D[k, _CW * i + _BP] != 0.0 and abs(v + D[k, _CW * i + _W0]) <= vtol:
+            return i
+    if X is None or R == 0:
+        return -1
+    J = _ramp_interval(v, k, D, P, R, -1, 0, -1, 0)
+    best = -1
+    gap = vtol
+    for j in (J - 1, J):
+        if 0 <= j < int(D[k, _col(P, R, _NRAMP)]):
+            x = abs(v - D[k, _ramp_u(P, j)])
+            if x <= gap:
+                best, gap = P + j, x
+    return best
+
+
 @njit(cache=True, error_model="numpy")
-def _step(v, k, kp, D, P, R, c, S, max_events):
+def _step(v, k, kp, D, P, R, c, S, max_events, X):
     """One step (its length h is in the table) from velocity v (kp: the previous step, periodically).
 
     ``c``: the contact stuck at the end of step kp (or -1); ``S``: the Stribeck data (``_run``).
@@ -604,6 +849,7 @@ def _step(v, k, kp, D, P, R, c, S, max_events):
     """
     h = D[k, _col(P, R, _H)]
     vtol = D[k, _col(P, R, _VTOL)]
+    n_events = _n_scanned(k, D, P, R, X)
     s = 0.0
     x = 0.0
     d = 1.0
@@ -620,35 +866,27 @@ def _step(v, k, kp, D, P, R, c, S, max_events):
         jump = D[k, o + _W0] - D[kp, o + _W1]
         vc = -D[k, o + _W0]
         small = (jump if jump > 0.0 else -jump) <= h * D[k, _col(P, R, _GMAX)] and D[k, _col(P, R, _KINK)] == 0.0
-        if small and _holds(vc, 0.0, k, D, P, R, c, -1, 0, S):
+        if small and _holds(vc, 0.0, k, D, P, R, c, -1, 0, S, X):
             stuck = c
             v = vc
             d = 0.0
     if stuck < 0:
         # a step may start exactly at a zero-slip velocity (where the last one stuck): decide there
-        for q in range(P + 2 * R):
-            # within round-off of its zero-slip velocity counts as on it (then exactly on it)
-            if q < P:
-                zero = -D[k, _CW * q + _W0]
-                hit = D[k, _CW * q + _BP] != 0.0 and abs(v - zero) <= vtol
+        # (within round-off of its zero-slip velocity counts as on it, then exactly on it)
+        q = _start_hit(v, k, D, P, R, vtol, X)
+        if q >= 0:
+            v = -_line(k, D, P, q)[0]
+            s1, _ = _arrive(v, 0.0, k, D, P, R, q, S, X)
+            if s1 == 0:
+                stuck = q
+                d = 0.0
             else:
-                end, mu = _ramp_cols(P, q)
-                zero = D[k, end]
-                hit = D[k, mu] + D[k, mu + 1] > 0.0 and abs(v - zero) <= vtol
-            if hit:
-                v = zero
-                s1, _ = _arrive(v, 0.0, k, D, P, R, q, S)
-                if s1 == 0:
-                    stuck = q
-                    d = 0.0
-                else:
-                    z1 = q
-                break
+                z1 = q
     for _ in range(max_events):
         if stuck >= 0:
             w0c, sc, w1c = _line(k, D, P, stuck)
-            Ap, bep, bp = _G(v, s, k, D, P, R, stuck, 1, z2, s2, S, -sc)
-            Am, bem, bm = _G(v, s, k, D, P, R, stuck, -1, z2, s2, S, -sc)
+            Ap, bep, bp = _G(v, s, k, D, P, R, stuck, 1, z2, s2, S, -sc, X)
+            Am, bem, bm = _G(v, s, k, D, P, R, stuck, -1, z2, s2, S, -sc, X)
             gp = Ap - bp * v
             gm = Am - bm * v
             r = -sc
@@ -665,7 +903,8 @@ def _step(v, k, kp, D, P, R, c, S, max_events):
                 t = (r - gm) / dgm
                 if 0.0 < t < t_ev:
                     t_ev, ev = t, -3
-            for j in range(P):
+            for n in range(n_events):
+                j = _scanned(k, D, P, R, n, X)
                 oj = _CW * j
                 if j == stuck or j == z2 or D[k, oj + _BP] == 0.0:
                     continue
@@ -674,15 +913,14 @@ def _step(v, k, kp, D, P, R, c, S, max_events):
                     t = -((D[k, oj + _W0] - w0c) + rate * s) / rate
                     if 0.0 < t < t_ev:
                         t_ev, ev = t, j
-            if sc != 0.0:
-                for q in range(P, P + 2 * R):
-                    if q == z2:
-                        continue
-                    end, mu = _ramp_cols(P, q)
-                    if D[k, mu] + D[k, mu + 1] > 0.0:
-                        t = (v - D[k, end]) / sc
-                        if 0.0 < t < t_ev:
-                            t_ev, ev = t, q
+            if X is not None and sc != 0.0 and R > 0:
+                # v = -w_c(t) moves one way: the next ramp breakpoint ahead of it
+                up = 1 if -sc > 0.0 else -1
+                j = _ramp_interval(v, k, D, P, R, -1, up, z2, s2) - (0 if up > 0 else 1)
+                if 0 <= j < int(D[k, _col(P, R, _NRAMP)]) and P + j != z2:
+                    t = (v - D[k, _ramp_u(P, j)]) / sc
+                    if 0.0 < t < t_ev:
+                        t_ev, ev = t, P + j
             if S is not None:
                 # other Stribeck slips move linearly along v = -w_c(t): the next knot they reach
                 for j in range(P):
@@ -712,10 +950,10 @@ def _step(v, k, kp, D, P, R, c, S, max_events):
                 z2, s2 = ev, (1 if -sc > 0.0 else -1)
                 continue
             dj = 1 if D[k, _CW * ev + _SIG] > sc else -1  # ev's side if v keeps following the stuck one
-            if _holds(v, s, k, D, P, R, stuck, ev, dj, S):
+            if _holds(v, s, k, D, P, R, stuck, ev, dj, S, X):
                 z2, s2 = ev, dj
                 continue
-            if _holds(v, s, k, D, P, R, ev, stuck, -dj, S):
+            if _holds(v, s, k, D, P, R, ev, stuck, -dj, S, X):
                 z2, s2 = stuck, -dj
                 stuck = ev
                 continue
@@ -726,18 +964,19 @@ def _step(v, k, kp, D, P, R, c, S, max_events):
             sb = D[k, _CW * z2 + _SIG]
             s1, s2 = 1, 1
             for sa_side, sb_side in ((1, 1), (-1, -1), (1, -1), (-1, 1)):
-                A, _, b = _G(v, s, k, D, P, R, z1, sa_side, z2, sb_side, S, np.nan)
+                A, _, b = _G(v, s, k, D, P, R, z1, sa_side, z2, sb_side, S, np.nan, X)
                 gg = A - b * v
                 if (gg + sa) * sa_side > 0.0 and (gg + sb) * sb_side > 0.0:
                     s1, s2 = sa_side, sb_side
                     break
             continue
         # free flight
-        A, beta, b = _G(v, s, k, D, P, R, z1, s1, z2, s2, S, np.nan)
+        A, beta, b = _G(v, s, k, D, P, R, z1, s1, z2, s2, S, np.nan, X)
         g = A - b * v
         t_ev = h - s
         ev = -1
-        for i in range(P):
+        for n in range(n_events):
+            i = _scanned(k, D, P, R, n, X)
             o = _CW * i
             if D[k, o + _BP] == 0.0:
                 continue
@@ -745,12 +984,15 @@ def _step(v, k, kp, D, P, R, c, S, max_events):
             t = _next_root(v + D[k, o + _W0] + sig * s, g, beta, b, sig, t_ev, i == z1 or i == z2)
             if t < t_ev:
                 t_ev, ev = t, i
-        for q in range(P, P + 2 * R):
-            end, mu = _ramp_cols(P, q)
-            if D[k, mu] + D[k, mu + 1] > 0.0:
-                t = _next_root(v - D[k, end], g, beta, b, 0.0, t_ev, q == z1 or q == z2)
-                if t < t_ev:
-                    t_ev, ev = t, q
+        if X is not None and R > 0:
+            # the ramp breakpoints stand still over the step: v meets the nearest one below or above first
+            J = _ramp_interval(v, k, D, P, R, z1, s1, z2, s2)
+            for j in (J - 1, J):
+                if 0 <= j < int(D[k, _col(P, R, _NRAMP)]):
+                    q = P + j
+                    t = _next_root(v - D[k, _ramp_u(P, j)], g, beta, b, 0.0, t_ev, q == z1 or q == z2)
+                    if t < t_ev:
+                        t_ev, ev = t, q
         if S is not None:
             for i in range(P):
                 if S[1][k, i] == 0.0:
@@ -789,10 +1031,10 @@ def _step(v, k, kp, D, P, R, c, S, max_events):
             sig = 0.0
             rel = g * e + beta * p1
             s += t_ev
-            v = D[k, _ramp_cols(P, ev)[0]]
+            v = D[k, _ramp_u(P, ev - P)]
         d *= e
         z2 = -1
-        s1, after = _arrive(v, s, k, D, P, R, ev, S)
+        s1, after = _arrive(v, s, k, D, P, R, ev, S, X)
         if s1 == 0:
             stuck, z1 = ev, -1
             d = 0.0
@@ -804,16 +1046,16 @@ def _step(v, k, kp, D, P, R, c, S, max_events):
 
 
 @njit(cache=True, error_model="numpy")
-def _arrive(v, s, k, D, P, R, q, S):
+def _arrive(v, s, k, D, P, R, q, S, X):
     """At breakpoint q's zero-slip velocity v at time s: the side the motion leaves to (+1, -1), or 0
     when it sticks (G jumps across -w_q' there and the friction holds it), and the slip rate after."""
     _, sig, _ = _line(k, D, P, q)
-    Ap, _, bp = _G(v, s, k, D, P, R, q, 1, -1, 0, S, np.nan)
+    Ap, _, bp = _G(v, s, k, D, P, R, q, 1, -1, 0, S, np.nan, X)
     gp = Ap - bp * v
     atol = D[k, _col(P, R, _ATOL)]
     if gp + sig > atol:  # clearly forward: it cannot stick
         return 1, gp + sig
-    Am, _, bm = _G(v, s, k, D, P, R, q, -1, -1, 0, S, np.nan)
+    Am, _, bm = _G(v, s, k, D, P, R, q, -1, -1, 0, S, np.nan, X)
     gm = Am - bm * v
     if gm + sig < -atol:
         return -1, gm + sig
@@ -855,6 +1097,10 @@ def _run(v, periods, D, stri, sps, psu, psv, psn, rec, mode):
         S = (stri, sps, psu, psv, psn, np.zeros(P, dtype=np.int64), np.full(P, -1, dtype=np.int64))
     else:  # never read (the dry _step gets None): no allocation for an evaluation that may last a few steps
         S = (stri, sps, psu, psv, psn, psn, psn)
+    # a plain chain (no ramps, no folded viscous contacts) runs the lean compiled path
+    plain = R == 0
+    for k in range(n):
+        plain = plain and D[k, _col(P, R, _B0)] == 0.0
     x = 0.0
     d = 1.0
     for q in range(periods):
@@ -862,9 +1108,11 @@ def _run(v, periods, D, stri, sps, psu, psv, psn, rec, mode):
             kp = k - 1 if k > 0 else n - 1
             c = _stuck_contact(v, kp, D, P)
             if stri:
-                v, dx, dk, status = _step(v, k, kp, D, P, R, c, S, max_events)
+                v, dx, dk, status = _step(v, k, kp, D, P, R, c, S, max_events, 1)
+            elif plain:
+                v, dx, dk, status = _step(v, k, kp, D, P, R, c, None, max_events, None)
             else:
-                v, dx, dk, status = _step(v, k, kp, D, P, R, c, None, max_events)
+                v, dx, dk, status = _step(v, k, kp, D, P, R, c, None, max_events, 1)
             if status != STATUS_OK:
                 return v, x, d, status
             x += dx

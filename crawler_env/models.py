@@ -387,8 +387,13 @@ class ContinuousCrawler:
         z = self.node_positions(t)
         dxi = np.diff(self._edges)[None, :]
         cols = {n: self._field(n, getattr(self, n), tm[:, None]) * dxi for n in ("mu_plus", "mu_minus", "c_plus", "c_minus")}
-        zero = np.zeros_like(cols["c_plus"])
         zmid = 0.5 * (z[:, 1:] + z[:, :-1])
+        if not (cols["c_plus"].any() or cols["c_minus"].any()):
+            # without viscous friction the midpoint contacts do nothing: leave them out (the table
+            # and the step cost are then the ramps' alone)
+            zmid = zmid[:, :0]
+            cols = {n: c[:, :0] if n[0] == "c" else c for n, c in cols.items()}
+        zero = np.zeros_like(cols["c_plus"])
         return build_sampled(
             np.array([self.period]),
             np.array([self.total_mass]),

@@ -1,0 +1,136 @@
+"""Continuous bodies: the ramps' force from sorted breakpoints and prefix sums equals the direct sum
+over cells, the sort is right on any input, the folded (isotropic viscous) contacts equal the event
+path, and the scheme is second order in the step for smooth bodies."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+from hypothesis.extra.numpy import arrays
+
+import crawler_env as ce
+from crawler_env import _kernels as K
+from crawler_env.envs.continuous_gait import ContinuousGaitEnv
+from crawler_env.sampled import build_sampled
+
+finite = dict(allow_nan=False, allow_infinity=False)
+
+
+@st.composite
+def ramp_crawlers(draw):
+    """A sampled crawler with R ramp cells sharing nodes (a body), some rigid on a step (equal end
+    rates), some without friction, and P point contacts (dry, isotropic and anisotropic viscous)."""
+    N = draw(st.integers(4, 8))
+    R = draw(st.integers(1, 12))
+    P = draw(st.integers(0, 3))
+    seed = draw(st.integers(0, 2**32 - 1))
+    rng = np.random.default_rng(seed)
+    # node positions at the N + 1 step ends; rounding makes equal rates (rigid cells, tied ends) common
+    z = np.round(rng.normal(0.0, 0.02, (N + 1, R + 1)), draw(st.integers(2, 6)))
+    z[-1] = z[0]
+    mu = np.round(rng.uniform(0, 1, (2, N, R)), 1) * (rng.uniform(size=(1, N, R)) > 0.2)
+    zc = rng.normal(0.0, 0.02, (N + 1, P))
+    zc[-1] = zc[0]
+    kinds = rng.integers(0, 3, P)
+    mup = np.where(kinds == 0, 0.3, 0.0)[None, :] * np.ones((N, 1))
+    cp = np.where(kinds == 0, 0.0, 0.2)[None, :] * np.ones((N, 1))
+    cm = cp * np.where(kinds == 2, 2.0, 1.0)[None, :]
+    return build_sampled(
+        np.array([1.0]),
+        np.array([draw(st.floats(0.5, 2.0, **finite))]),
+        rng.normal(0.0, 0.3, (1, N)),
+        zc[None],
+        mup[None],
+        mup[None],
+        cp[None],
+        cm[None],
+        ramp_z=(z[None, :, :-1], z[None, :, 1:]),
+        ramp_mu=(mu[0][None], mu[1][None]),
+    )
+
+
+def direct_G(s: ce.SampledCrawler, D: np.ndarray, k: int, v: float) -> float:
+    """G at (v, step start) summed over every contact and cell, as the physics reads."""
+    M = s.mass[0]
+    P = s.w.shape[2]
+    G = s.load[0, k]
+    for i in range(P):
+        u = v + D[k, K._CW * i + K._W0]  # the contact's slip at the step start
+        mp, mm, cp, cm = (x[0, k, i] for x in (s.mu_plus, s.mu_minus, s.c_plus, s.c_minus))
+        G += -(mp + cp * u) if u > 0 else mm - cm * u
+    for r in range(s.ramp_wa.shape[2]):
+        lo, hi = sorted((-s.ramp_wa[0, k, r], -s.ramp_wb[0, k, r]))
+        mp, mm = s.ramp_mu_plus[0, k, r], s.ramp_mu_minus[0, k, r]
+        if v > hi:
+            G -= mp
+        elif v < lo:
+            G += mm
+        else:  # inside the ramp: linear from mu^- at lo to -mu^+ at hi
+            G += mm - (mm + mp) * (v - lo) / (hi - lo)
+    return G / M
+
+
+@given(ramp_crawlers(), st.lists(st.floats(-1.5, 1.5, **finite), min_size=1, max_size=8))
+def test_ramp_and_folded_forces_equal_the_direct_sum(s, vs):
+    D, _, _ = K.build_tables(s.raw())
+    D = D[0]
+    P, R = s.w.shape[2], s.ramp_wa.shape[2]
+    ends = np.concatenate([-s.ramp_wa[0].ravel(), -s.ramp_wb[0].ravel(), -D[:, [K._CW * i + K._W0 for i in range(P)]].ravel()])
+    scale = 1.0 + np.abs(s.ramp_mu_plus).sum() + np.abs(s.ramp_mu_minus).sum() + np.abs(s.load).max() + 1.0
+    for k in range(s.n_steps):
+        for v in vs + list(ends[:4] + 1e-7):
+            if np.min(np.abs(ends - v)) < 1e-9:
+                continue  # exactly on a breakpoint the side decides: not a direct sum
+            A, beta, b = K._coeffs(v, 0.0, k, D, P, R, -1, 0, -1, 0, 1)
+            assert A - b * v == pytest.approx(direct_G(s, D, k, v), abs=1e-12 * scale), (k, v, D[k].tolist())
+
+
+@given(arrays(np.float64, st.integers(0, 80), elements=st.floats(-3, 3, **finite)), st.integers(0, 3))
+def test_sort_runs_sorts_any_keys(keys, runs):
+    if runs and keys.size:  # runs of a smooth function with duplicates, as a body's ends are
+        keys = np.repeat(np.sin(np.linspace(0.0, 3.0 * runs, (keys.size + 1) // 2) + keys[0]), 2)[: keys.size]
+    n = keys.size
+    order, tmp, bounds = np.empty(n, np.int64), np.empty(n, np.int64), np.empty(n + 1, np.int64)
+    K._sort_runs(keys, order, tmp, bounds)
+    assert sorted(order.tolist()) == list(range(n))
+    assert np.all(np.diff(keys[order]) >= 0)
+
+
+def _body(cells: int, action=(0.2, -0.7, 0.8, -0.4)) -> ce.ContinuousCrawler:
+    env = ContinuousGaitEnv(cells=cells, mu_forward=0.3, mu_backward=0.6, grip_min=0.3)
+    return env.crawler(np.array(action), np.array([0.05, 1.1, 0.9]))
+
+
+def test_folded_isotropic_viscous_contacts_equal_the_event_path():
+    """Isotropic viscous contacts are folded into one affine term (no events); a law a hair away from
+    isotropic goes through the events: the two must agree to that hair."""
+    body = _body(30)
+    iso = ce.limit_cycle(dataclasses.replace(body, c_plus=0.05, c_minus=0.05), n_steps=256)
+    aniso = ce.limit_cycle(dataclasses.replace(body, c_plus=0.05, c_minus=0.05 * (1 + 1e-9)), n_steps=256)
+    assert iso.converged and aniso.converged
+    assert iso.average_velocity == pytest.approx(aniso.average_velocity, rel=1e-7)
+    assert iso.alpha == pytest.approx(aniso.alpha, rel=1e-7, abs=1e-12)
+
+
+def test_frictionless_body_contacts_are_left_out_without_changing_the_cycle():
+    body = _body(30)
+    dry = body.sample(256)
+    assert dry.w.shape[2] == 0 and dry.ramp_wa.shape[2] == 30
+    tiny = ce.limit_cycle(dataclasses.replace(body, c_plus=1e-12, c_minus=1e-12), n_steps=256)
+    assert ce.limit_cycle(dry).average_velocity == pytest.approx(tiny.average_velocity, rel=1e-8)
+
+
+@pytest.mark.parametrize("cells,action", [(18, (0.2, -0.7, 0.8, -0.4)), (60, (0.5, 0.6, 0.4, 0.2))])
+def test_body_is_second_order_in_the_step(cells, action):
+    """The error times n^2 stays bounded: a least-squares order of at least 1.8 from 64 to 2048 steps
+    (event positions relative to the grid make single ratios irregular)."""
+    body = _body(cells, action)
+    ref = ce.limit_cycle(body, n_steps=16384).average_velocity
+    n = np.array([64, 128, 256, 512, 1024, 2048])
+    err = np.array([abs(ce.limit_cycle(body, n_steps=int(k)).average_velocity - ref) for k in n])
+    order = -np.polyfit(np.log(n), np.log(err), 1)[0]
+    assert order >= 1.8, (order, err)
