@@ -23,7 +23,7 @@ import numpy as np
 from . import _kernels as K
 from . import validation as check
 from .models import DEFAULT_STEPS, ContinuousCrawler, DiscreteCrawler
-from .sampled import SampledCrawler
+from .sampled import SampledCrawler, stack_sampled
 from .solver import CrawlerLike, SolverError, as_sampled, poincare_pairs, simulate
 
 __all__ = [
@@ -227,6 +227,14 @@ class LimitCycleBatch:
             arrays[name] = np.zeros(0, dtype=np.int64)
         return LimitCycleBatch(**arrays)
 
+    def take(self, idx: np.ndarray) -> LimitCycleBatch:
+        """The gaits idx (integer indices, shape (K,)) as a batch, in that order."""
+        idx = np.asarray(idx, dtype=np.int64)
+        where = {int(g): j for j, g in enumerate(idx)}
+        special = {where[g]: item for g, item in self.special.items() if g in where}
+        arrays = {f.name: getattr(self, f.name)[idx] for f in fields(LimitCycleBatch) if f.name != "special"}
+        return LimitCycleBatch(**arrays, special=special)
+
     @staticmethod
     def concatenate(parts: Sequence[LimitCycleBatch]) -> LimitCycleBatch:
         """One batch from several, in order."""
@@ -277,7 +285,15 @@ def limit_cycles(
         ValueError: if the friction cannot hold the load (no attractor).
     """
     tol = tol or Tolerances()
-    sampled = as_sampled(crawler, n_steps)
+    sampled = None
+    if not isinstance(crawler, (SampledCrawler, DiscreteCrawler, ContinuousCrawler)):
+        crawler = list(crawler)
+        if crawler and all(isinstance(c, (DiscreteCrawler, ContinuousCrawler)) for c in crawler):
+            samples = [c.sample(n_steps) for c in crawler]
+            if len({_structure(p) for p in samples}) > 1:
+                return _by_structure(crawler, samples, n_steps, tol, profile, from_rest, resample, strict)
+            sampled = stack_sampled(samples)
+    sampled = sampled or as_sampled(crawler, n_steps)
     lo, hi = sampled.dissipation_bounds(strict)
     scale = sampled.velocity_scale
     G = sampled.n_gaits
@@ -309,6 +325,27 @@ def limit_cycles(
         special = {g: _with_profile(batch[g], sampled.select([g])) for g in range(G)}
         batch = LimitCycleBatch(**{**r, "special": special})
     return batch
+
+
+def _structure(p: SampledCrawler) -> tuple[int, int, int, int]:
+    """What gaits batched together must share: steps, contacts, ramp cells, tracked points."""
+    return p.n_steps, p.w.shape[2], p.ramp_wa.shape[2], p.z.shape[2]
+
+
+def _by_structure(crawlers: list, samples: list, n_steps: int, tol, profile, from_rest, resample, strict) -> LimitCycleBatch:
+    """Limit cycles of crawlers whose samples differ in structure (a kink that added a grid node,
+    other contact or cell counts): each group of one structure is solved as a batch, the results
+    come back in the crawlers' order."""
+    groups: dict[tuple, list[int]] = {}
+    for g, p in enumerate(samples):
+        groups.setdefault(_structure(p), []).append(g)
+    parts, order = [], []
+    for members in groups.values():
+        sub = stack_sampled([samples[g] for g in members])
+        own = (lambda g, n, m=members: resample(m[g], n)) if resample else (lambda g, n, m=members: crawlers[m[g]].sample(n))
+        parts.append(limit_cycles(sub, n_steps, tol, profile, from_rest, own, strict))
+        order += members
+    return LimitCycleBatch.concatenate(parts).take(np.argsort(order, kind="stable"))
 
 
 def _subset(sampled: SampledCrawler, idx: np.ndarray) -> SampledCrawler:

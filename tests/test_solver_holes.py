@@ -202,3 +202,23 @@ def test_slowly_contracting_stribeck_cycle_far_from_rest_converges_at_the_defaul
     rep = ce.converge(crawler, list(lc.bounds), lc, tol=ce.Tolerances(max_periods=5000))
     assert rep.all_converged and rep.periods.max() > 400  # what the search would have needed without jumps
     np.testing.assert_allclose(rep.limit, lc.alpha, atol=1e-8)
+
+
+# -- crawlers whose samples differ in structure are solved group by group, in order --------------------------------
+
+
+def test_limit_cycles_of_crawlers_of_different_structure_keep_their_order():
+    # two kinks a hair apart take one node and add another (N + 1 steps); a body has other arrays
+    close = ce.PiecewiseLinear(0.8, (0.0, 0.25, 0.2502, 0.5), (0.03, 0.04, 0.0405, 0.035))
+    kinked = ce.DiscreteCrawler(masses=(0.2, 0.1), friction=ce.anisotropic_dry(0.3, 0.6), period=0.8, links=[close])
+    smooth = ce.DiscreteCrawler(
+        masses=(0.2, 0.1), friction=ce.anisotropic_dry(0.3, 0.6), period=0.8, links=[ce.Fourier(0.8, 0.035, sin=(0.006,))]
+    )
+    body = ex.body_dry(a=0.9, period=0.8, middle_mu=0.3, cells=12)
+    crawlers = [smooth, kinked, body, kinked, smooth]
+    assert kinked.sample(96).n_steps != smooth.sample(96).n_steps
+    batch = ce.limit_cycles(crawlers, n_steps=96)
+    for g, c in enumerate(crawlers):
+        one = ce.limit_cycle(c, n_steps=96)
+        assert batch[g].average_velocity == pytest.approx(one.average_velocity, rel=1e-12, abs=1e-15)
+        assert batch[g].unique == one.unique and batch.n_steps[g] == c.sample(96).n_steps
