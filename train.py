@@ -22,7 +22,7 @@ def parse_args(argv: list[str] | None = None) -> TrainOptions:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     for f in dataclasses.fields(TrainOptions):
         flag = "--" + f.name.replace("_", "-")
-        doc = (f.metadata or {}).get("doc") or _FIELD_DOCS.get(f.name, "")
+        doc = f.metadata["help"]
         if f.type in ("bool", bool):
             parser.add_argument(flag, action=argparse.BooleanOptionalAction, default=f.default, help=doc)
         elif f.name == "env_kwargs":
@@ -30,28 +30,11 @@ def parse_args(argv: list[str] | None = None) -> TrainOptions:
         elif f.name == "algo":
             parser.add_argument(flag, choices=ALGORITHMS, default=f.default, help=doc)
         else:
-            parser.add_argument(flag, type=type(f.default), default=f.default, help=doc)
+            parser.add_argument(flag, type=type(f.default), default=f.default, help=doc + " (default: %(default)s)")
     ns = parser.parse_args(argv)
     if not isinstance(ns.env_kwargs, dict):
         parser.error("--env-kwargs must be a JSON object")
     return TrainOptions(**vars(ns))
-
-
-_FIELD_DOCS = {
-    "env": "registered env id",
-    "algo": "algorithm",
-    "timesteps": "gait evaluations to spend",
-    "seed": "random seed",
-    "n_envs": "parallel envs",
-    "out": "output folder",
-    "resume": "continue from the last checkpoint",
-    "force": "replace an existing output folder (only a previous run of train.py)",
-    "eval_freq": "evaluate every this many timesteps",
-    "checkpoint_freq": "checkpoint every this many timesteps",
-    "baselines": "also run CMA-ES and random search",
-    "progress_bar": "show a progress bar",
-    "env_kwargs": "env keyword arguments",
-}
 
 
 def summary(metrics: dict) -> str:

@@ -1,8 +1,9 @@
 """Direct-optimisation baselines on the gait action space: random search and CMA-ES.
 
-Both evaluate whole populations in one batched solve and expose SB3's ``predict`` so that
-evaluation treats them like trained models. They optimise the nominal context (the
-middle of the context ranges): the reference optimum RL agents are measured against.
+Both evaluate whole populations in one batched solve (``env.unwrapped.task.evaluate``) and
+expose SB3's ``predict`` so that evaluation treats them like trained models. They optimise the
+nominal context (the middle of the context ranges): the reference optimum RL agents are measured
+against. On ``DiscreteControl-v0`` they optimise the gait held fixed period after period.
 """
 
 from __future__ import annotations
@@ -15,10 +16,8 @@ import numpy as np
 
 
 def _task(env_id: str, env_kwargs: dict | None):
-    env = gym.make(env_id, **(env_kwargs or {})).unwrapped
-    if not hasattr(env, "task"):
-        raise ValueError(f"{env_id} has no batched gait task; baselines support the *Gait-v0 envs of DiscreteGait type")
-    return env.task
+    """The env's ``GaitTask`` (every crawler_env env has one): populations are scored through it."""
+    return gym.make(env_id, **(env_kwargs or {})).unwrapped.task
 
 
 @dataclass
@@ -31,10 +30,7 @@ class _Baseline:
     curve: list[tuple[int, float, float]] = field(default_factory=list)  # (evaluations, best reward, seconds)
 
     def _evaluate(self, actions: np.ndarray) -> np.ndarray:
-        task = self._task
-        ctx = np.tile(task.ranges.mean(axis=1), (actions.shape[0], 1))
-        reward, _ = task.evaluate(actions, ctx)
-        return reward
+        return self._task.evaluate(actions, self._task.ranges.nominal).reward
 
     def _record(self, actions: np.ndarray, rewards: np.ndarray, evals: int, t0: float) -> None:
         j = int(np.argmax(rewards))

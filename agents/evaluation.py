@@ -39,10 +39,7 @@ def evaluate_gait(policy, env_id: str, env_kwargs: dict | None = None, seed: int
     action = np.asarray(action, dtype=np.float64).reshape(-1)
     _, reward, _, _, info = env.step(action)
     base = env.unwrapped
-    if hasattr(base, "task"):
-        sampled = base.task.space.sample(action, base._context, base.task.n_steps)
-    else:
-        sampled = base.crawler(action, base._context).sample(base.n_steps)
+    sampled = base.task.sample(action, base.context)
     check = convergence_check(sampled)
     if "velocity_low" in info:
         low, high = float(info["velocity_low"]), float(info["velocity_high"])

@@ -19,10 +19,10 @@ def write_report(path: Path, opts, learned, curve, baselines: dict) -> None:
     env = gym.make(opts.env, **opts.env_kwargs).unwrapped
     env.reset(seed=opts.seed)
     fig, ax = plt.subplots(2, 2, figsize=(11, 7.5), dpi=90)
-    if hasattr(env, "task"):
-        space, n = env.task.space, env.task.n_steps
-        gait = space.decode(learned.action, n)
-        sampled = space.sample(learned.action, env._context, n)
+    space, n = env.task.space, env.task.n_steps
+    gait = space.decode(learned.action, n)
+    sampled = env.task.sample(learned.action, env.context)
+    if hasattr(gait, "links"):  # a chain: link lengths and grips
         for j in range(gait.links.shape[2]):
             ax[0, 0].plot(gait.t, 1e3 * gait.links[0, :, j], label=f"link {j + 1} (mm)")
         ax2 = ax[0, 0].twinx()
@@ -33,8 +33,10 @@ def write_report(path: Path, opts, learned, curve, baselines: dict) -> None:
         ax2.set_ylabel("grip")
         ax[0, 0].legend(loc="upper left", fontsize=7)
         ax2.legend(loc="upper right", fontsize=7)
-    else:
-        sampled = env.crawler(learned.action, env._context).sample(env.n_steps)
+    else:  # a body: the stretch over the period at the body's ends and middle
+        for c in sorted({0, gait.xi.size // 2, gait.xi.size - 1}):
+            ax[0, 0].plot(gait.t, gait.stretch[0, :, c], label=f"stretch at xi = {gait.xi[c] * 1e3:.0f} mm")
+        ax[0, 0].legend(loc="upper left", fontsize=7)
     ax[0, 0].set(title="gait over one period", xlabel="t (s)")
     chk = learned.check
     picks = np.unique(np.linspace(0, chk.v0.size - 1, 6).astype(int))

@@ -27,34 +27,24 @@ SB3_ALGOS = ("ppo", "sac", "td3")
 
 @dataclass
 class TrainOptions:
-    """Options of one training run (``train.py`` parses them from the command line)."""
+    """Options of one training run. ``train.py`` parses them from the command line, each field's
+    ``metadata["help"]`` is its ``-h`` text (written once, here)."""
 
-    env: str = "crawler_env/DiscreteGait-v0"
-    """Registered env id."""
-    algo: str = "ppo"
-    """One of ppo, sac, td3, cma, random."""
-    timesteps: int = 16_384
-    """Gait evaluations (env steps) to spend."""
-    seed: int = 0
-    """Seed of the env, the algorithm and torch."""
-    n_envs: int = 16
-    """Parallel envs (one batched solve per step for the native vector env)."""
-    out: str = "runs/default"
-    """Output folder."""
-    resume: bool = False
-    """Continue from the last checkpoint in ``out``."""
-    force: bool = False
-    """Overwrite an existing ``out``."""
-    eval_freq: int = 2_048
-    """Evaluate the deterministic gait every this many timesteps."""
-    checkpoint_freq: int = 4_096
-    """Save a checkpoint every this many timesteps."""
-    baselines: bool = True
-    """Also run CMA-ES and random search with the same budget, for the report."""
-    progress_bar: bool = True
-    """Show a progress bar during training."""
-    env_kwargs: dict[str, Any] = field(default_factory=dict)
-    """Keyword arguments of the env (physics, context ranges, reward mode)."""
+    env: str = field(default="crawler_env/DiscreteGait-v0", metadata={"help": "registered env id"})
+    algo: str = field(default="ppo", metadata={"help": "algorithm: ppo, sac, td3 (stable-baselines3), cma or random"})
+    timesteps: int = field(default=16_384, metadata={"help": "gait evaluations (env steps) to spend"})
+    seed: int = field(default=0, metadata={"help": "seed of the env, the algorithm and torch"})
+    n_envs: int = field(default=16, metadata={"help": "parallel envs (one batched solve per step with a native vector env)"})
+    out: str = field(default="runs/default", metadata={"help": "output folder"})
+    resume: bool = field(default=False, metadata={"help": "continue from the last checkpoint in --out"})
+    force: bool = field(default=False, metadata={"help": "replace an existing --out (only a previous run of train.py)"})
+    eval_freq: int = field(default=2_048, metadata={"help": "evaluate the deterministic gait every this many timesteps"})
+    checkpoint_freq: int = field(default=4_096, metadata={"help": "save a checkpoint every this many timesteps"})
+    baselines: bool = field(default=True, metadata={"help": "also run CMA-ES and random search with the same budget"})
+    progress_bar: bool = field(default=True, metadata={"help": "show a progress bar during training"})
+    env_kwargs: dict[str, Any] = field(
+        default_factory=dict, metadata={"help": "keyword arguments of the env (physics, context ranges, reward mode)"}
+    )
 
     def validate(self) -> None:
         if self.env not in gym.registry:
@@ -63,8 +53,6 @@ class TrainOptions:
         hyperparams_for(self.env, self.algo)
         if self.timesteps < 1 or self.n_envs < 1 or self.eval_freq < 1 or self.checkpoint_freq < 1:
             raise ValueError("timesteps, n_envs, eval_freq and checkpoint_freq must be positive")
-        if self.algo in ("cma", "random") and not hasattr(gym.make(self.env, **self.env_kwargs).unwrapped, "task"):
-            raise ValueError(f"the {self.algo} baseline needs a batched gait env; {self.env} has none")
 
 
 RUN_FILES = frozenset({"model.zip", "metrics.json", "gait.json", "report.png", "curve.json", "checkpoints"})
@@ -192,7 +180,7 @@ def train(opts: TrainOptions) -> dict[str, Any]:
     train_seconds = time.perf_counter() - t0
     learned = evaluate_gait(policy, opts.env, opts.env_kwargs, opts.seed)
     baselines: dict[str, Any] = {}
-    if opts.baselines and opts.algo in SB3_ALGOS and hasattr(gym.make(opts.env, **opts.env_kwargs).unwrapped, "task"):
+    if opts.baselines and opts.algo in SB3_ALGOS:
         for name in ("cma", "random"):
             tb = time.perf_counter()
             b = run_baseline(name, opts)
@@ -226,6 +214,9 @@ def _metrics(opts: TrainOptions, learned: GaitReport, baselines: dict, curve, se
             "action": learned.action.tolist(),
         },
         "fraction_of_cma": None if not cma else learned.guaranteed_velocity / cma,
+        "hyperparameters": {
+            name: _jsonable(hyperparams_for(opts.env, name)) for name in [opts.algo, *(b for b in baselines if b != opts.algo)]
+        },
         "baselines": baselines,
         "convergence_check": learned.check.to_dict(),
         "learning_curve": [list(p) for p in curve],
@@ -240,12 +231,16 @@ def _metrics(opts: TrainOptions, learned: GaitReport, baselines: dict, curve, se
     }
 
 
+def _jsonable(kwargs: dict[str, Any]) -> dict[str, Any]:
+    """Resolved keyword arguments as JSON (objects such as action noise by their repr)."""
+    return json.loads(json.dumps(kwargs, default=repr))
+
+
 def _gait_json(opts: TrainOptions, learned: GaitReport) -> dict[str, Any]:
     env = gym.make(opts.env, **opts.env_kwargs).unwrapped
     data: dict[str, Any] = {"env": opts.env, "action": learned.action.tolist()}
-    if hasattr(env, "task"):
-        data.update(env.task.space.decode(learned.action, 64).to_dict())
-        data["units"] = {"t": "s", "links_m": "m", "grips": "fraction of full friction"}
+    data.update(env.task.space.decode(learned.action, 64).to_dict())
+    data["units"] = {"t": "s", "links_m": "m", "xi_m": "m", "stretch": "dx/dxi", "grips": "fraction of full friction"}
     return data
 
 

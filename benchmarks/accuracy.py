@@ -16,6 +16,7 @@ import numpy as np
 import crawler_env as ce
 from crawler_env import examples as ex
 from crawler_env.gaits import DiscreteGaitSpace
+from crawler_env.tasks import GaitTask
 
 STEPS = (64, 128, 250, 256, 512, 1000, 1024)
 
@@ -44,11 +45,11 @@ def main() -> None:
     ref_stri = ce.limit_cycle(stri, n_steps=2**14).average_velocity
     space = DiscreteGaitSpace()
     actions = np.random.default_rng(args.seed).uniform(-1, 1, (args.gaits, space.dim))
-    ref = space.limit_cycles(actions, n_steps=2**14, from_rest=False).velocity_low
+    ref = GaitTask(space, n_steps=2**14).solve(actions, strict=True).velocity_low
     print("steps  default crawler  random median  random max  kinked stroke  steep Stribeck")
     for n in STEPS:
         e0 = abs(ce.limit_cycle(crawler, n_steps=n).average_velocity - ref_default) / abs(ref_default)
-        e = np.abs(space.limit_cycles(actions, n_steps=n, from_rest=False).velocity_low - ref) / np.abs(ref)
+        e = np.abs(GaitTask(space, n_steps=n).solve(actions, strict=True).velocity_low - ref) / np.abs(ref)
         ek = abs(ce.limit_cycle(kinked, n_steps=n).average_velocity - ref_kink) / abs(ref_kink)
         es = abs(ce.limit_cycle(stri, n_steps=n).average_velocity - ref_stri) / abs(ref_stri)
         print(f"{n:5d}  {e0:15.1e}  {np.median(e):13.1e}  {e.max():10.1e}  {ek:13.1e}  {es:14.1e}")

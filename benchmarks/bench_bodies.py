@@ -1,6 +1,6 @@
 """Cost of a continuous body against its number of cells, measured in one run.
 
-The body is ``ContinuousGait-v0``'s (dry, grip wave, the mean context) at one action. For each
+The body is ``ContinuousGait-v0``'s (``BodyGaitSpace``: dry, grip wave, the nominal context) at one action. For each
 cell count: best-of-``--repeats`` process time of one Poincare period (``poincare`` at v = 0, the
 integration alone) and of the certified limit cycle, then each per cell, as a ratio to the
 smallest body's figure in the same run: 1.0 everywhere is cost linear in cells. Events per
@@ -21,7 +21,7 @@ os.environ.setdefault("NUMBA_NUM_THREADS", "1")
 import numpy as np
 
 import crawler_env as ce
-from crawler_env.envs.continuous_gait import ContinuousGaitEnv
+from crawler_env.body_gaits import BodyGaitSpace
 
 ACTION = np.array([0.5, 0.6, 0.4, 0.2])
 
@@ -43,8 +43,7 @@ def main() -> None:
     args = ap.parse_args()
     rows = []
     for cells in args.cells:
-        env = ContinuousGaitEnv(cells=cells)
-        s = env.crawler(ACTION, env.ranges.mean(axis=1)).sample(args.steps)
+        s = BodyGaitSpace(cells=cells).crawler(ACTION).sample(args.steps)
         ce.limit_cycles(s)  # compile outside the timing
         ce.poincare(s, 0.0)
         per = best_of(lambda s=s: ce.poincare(s, 0.0), args.repeats)

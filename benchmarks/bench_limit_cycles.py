@@ -20,7 +20,8 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 import crawler_env as ce
-from crawler_env.gaits import CHUNK, DiscreteGaitSpace
+from crawler_env.gaits import DiscreteGaitSpace
+from crawler_env.tasks import CHUNK, GaitTask
 
 
 def baseline_average_velocity(sampled, g: int, eps: float = 1e-4, max_periods: int = 200) -> tuple[float, int]:
@@ -69,23 +70,24 @@ def main() -> None:
     rng = np.random.default_rng(args.seed)
     actions = rng.uniform(-1, 1, (args.gaits, space.dim))
     n = args.steps
-    space.limit_cycles(actions[:4], n_steps=n)  # compile (cached on disk after the first run)
+    task = GaitTask(space, n_steps=n)
+    task.solve(actions[:4])  # compile (cached on disk after the first run)
     times = []
     for _ in range(args.repeats):
         t0 = time.process_time()
-        res = space.limit_cycles(actions, n_steps=n, from_rest=False)
+        res = task.solve(actions, strict=True)
         times.append(time.process_time() - t0)
     best = min(times)
     ours = args.gaits / best
     print(
-        f"crawler_env at {n} steps (space.limit_cycles: decode, sample, solve {CHUNK} gaits at a time): {args.gaits} "
+        f"crawler_env at {n} steps (GaitTask.solve: decode, sample, solve {CHUNK} gaits at a time): {args.gaits} "
         f"gaits in {best:.3f} s CPU (best of {args.repeats}, worst {max(times):.3f} s): {ours:.0f} limit cycles/s with "
         f"verdict; unique {res.unique.mean():.3f}, converged {res.converged.mean():.3f}, mean Poincare-map evaluations "
         f"{res.periods.mean():.1f}"
     )
     m = args.accuracy_gaits
     if m:
-        ref = space.limit_cycles(actions[:m], n_steps=2**14, from_rest=False).velocity_low
+        ref = GaitTask(space, n_steps=2**14).solve(actions[:m], strict=True).velocity_low
         err = np.abs(res.velocity_low[:m] - ref) / np.abs(ref)
         print(f"  accuracy vs 2^14 steps on the first {m} gaits: median {np.median(err):.1e}, max {err.max():.1e} (relative)")
     t2 = time.perf_counter()

@@ -1,6 +1,7 @@
 """Gait parameterisation: action vectors in ``[-1, 1]^d`` <-> periodic shape and grip schedules.
 
-One module, reused by every env and agent. Decoding always yields a valid gait:
+One module, reused by every env and agent (through ``crawler_env.tasks.GaitTask``, which solves
+the gaits; this layer only builds them). Decoding always yields a valid gait:
 
 * **shape** (link lengths, m): ``l_j(t) = rest + stroke * s_j(t)`` with ``|s_j| <= 1``,
   so links stay in ``[rest - stroke, rest + stroke]`` (positive since ``stroke < rest``);
@@ -28,7 +29,6 @@ from numba import njit
 
 from . import validation as check
 from .friction import anisotropic_dry
-from .limit_cycle import LimitCycleBatch, Tolerances, limit_cycles
 from .models import DEFAULT_STEPS, GRAVITY, DiscreteCrawler
 from .sampled import SampledCrawler, build_sampled
 from .schedules import Affine, Fourier, PiecewiseLinear
@@ -36,9 +36,6 @@ from .schedules import Affine, Fourier, PiecewiseLinear
 __all__ = ["Context", "DiscreteGaitSpace", "DecodedGait"]
 
 _PEAK_POINTS = 512
-
-CHUNK = 128
-"""Gaits decoded, sampled and solved together by ``limit_cycles``: their arrays stay in cache."""
 
 
 @njit(cache=True)
@@ -272,36 +269,6 @@ class DiscreteGaitSpace:
         M = m * self.n_masses
         load = np.repeat((-M * GRAVITY * np.sin(slope))[:, None], n_steps, axis=1)
         return build_sampled(np.full(B, self.period), M, load, z, mu_p, mu_m, zero, zero)
-
-    def limit_cycles(
-        self,
-        actions: np.ndarray,
-        context: np.ndarray | None = None,
-        n_steps: int = DEFAULT_STEPS,
-        tol: Tolerances | None = None,
-        from_rest: bool = True,
-        strict: bool = True,
-    ) -> LimitCycleBatch:
-        """Limit cycles and verdicts of these gaits: ``crawler_env.limit_cycles`` of ``sample``.
-
-        Decoded, sampled and solved ``CHUNK`` gaits at a time, so that memory stays bounded
-        and the arrays stay in cache for any batch size; borderline verdicts are re-checked
-        on finer samplings of the same gait.
-
-        Args:
-            actions: shape (B, d) or (d,).
-            context: per gait ``[slope, friction_scale, mass_scale]``, shape (B, 3) or (3,).
-            n_steps, tol, from_rest, strict: as for ``crawler_env.limit_cycles``.
-        """
-        a = self.check_actions(actions)
-        B = a.shape[0]
-        ctx = check.contexts(Context().as_array() if context is None else context, B)
-        parts = []
-        for i in range(0, B, CHUNK):
-            acts, ctxs = a[i : i + CHUNK], ctx[i : i + CHUNK]
-            resample = lambda g, n, acts=acts, ctxs=ctxs: self.sample(acts[g], ctxs[g], n)  # noqa: E731
-            parts.append(limit_cycles(self.sample(acts, ctxs, n_steps), n_steps, tol, False, from_rest, resample, strict))
-        return LimitCycleBatch.concatenate(parts) if parts else LimitCycleBatch.empty()
 
     def actuation_cost(self, actions: np.ndarray, n_steps: int = DEFAULT_STEPS) -> np.ndarray:
         """Mean over the period of ``sum_j (l_j' / (stroke / T))^2`` (dimensionless), shape (B,)."""

@@ -292,6 +292,9 @@ class ContinuousCrawler:
         load, slope: as for ``DiscreteCrawler``.
         cells: cells of the body discretisation (stretch and coefficients are cell
             averages; dry friction over each cell is integrated exactly).
+        check_attractor: refuse at construction a body whose friction cannot hold its load (no
+            attractor). Batched callers that report that per gait (``limit_cycles(...,
+            strict=False)``, the gait tasks) pass False and skip the check's 1024-step sampling.
     """
 
     body: tuple[float, float]
@@ -305,6 +308,7 @@ class ContinuousCrawler:
     load: ScheduleLike = 0.0
     slope: float = 0.0
     cells: int = 48
+    check_attractor: bool = True
 
     def __post_init__(self) -> None:
         a, b = (check.finite("body", x) for x in self.body)
@@ -330,7 +334,8 @@ class ContinuousCrawler:
                 raise ValueError(f"friction coefficient {name} must be non-negative, its minimum is {vals.min():g}")
         object.__setattr__(self, "slope", check.slope(self.slope))
         object.__setattr__(self, "load", as_schedule(self.load, self.period, "load"))
-        self.sample(_CHECK_STEPS).dissipation_bounds()
+        if self.check_attractor:
+            self.sample(_CHECK_STEPS).dissipation_bounds()
 
     @property
     def total_load(self) -> Schedule:

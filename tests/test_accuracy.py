@@ -6,6 +6,7 @@ import pytest
 import crawler_env as ce
 from crawler_env import examples as ex
 from crawler_env.gaits import DiscreteGaitSpace
+from crawler_env.tasks import GaitTask
 
 REFERENCE_STEPS = 2**15
 
@@ -32,10 +33,8 @@ def test_random_gaits_second_order_and_within_1e_4_at_512_steps():
     # that depended on where in a step each slip reversal fell)
     space = DiscreteGaitSpace()
     actions = np.random.default_rng(3).uniform(-1, 1, (6, space.dim))
-    ref = space.limit_cycles(actions, n_steps=2**14, from_rest=False).velocity_low
-    err = {
-        n: np.abs(space.limit_cycles(actions, n_steps=n, from_rest=False).velocity_low - ref) / np.abs(ref) for n in (128, 512)
-    }
+    ref = GaitTask(space, n_steps=2**14).solve(actions, strict=True).velocity_low
+    err = {n: np.abs(GaitTask(space, n_steps=n).solve(actions, strict=True).velocity_low - ref) / np.abs(ref) for n in (128, 512)}
     assert np.median(np.log2(err[128] / err[512])) / 2 > 1.6
     assert err[512].max() < 1e-4
 

@@ -14,7 +14,7 @@ from hypothesis.extra.numpy import arrays
 
 import crawler_env as ce
 from crawler_env import _kernels as K
-from crawler_env.envs.continuous_gait import ContinuousGaitEnv
+from crawler_env.body_gaits import BodyGaitSpace
 from crawler_env.sampled import build_sampled
 
 finite = dict(allow_nan=False, allow_infinity=False)
@@ -101,8 +101,8 @@ def test_sort_runs_sorts_any_keys(keys, runs):
 
 
 def _body(cells: int, action=(0.2, -0.7, 0.8, -0.4)) -> ce.ContinuousCrawler:
-    env = ContinuousGaitEnv(cells=cells, mu_forward=0.3, mu_backward=0.6, grip_min=0.3)
-    return env.crawler(np.array(action), np.array([0.05, 1.1, 0.9]))
+    space = BodyGaitSpace(cells=cells, mu_forward=0.3, mu_backward=0.6, grip_min=0.3)
+    return space.crawler(np.array(action), np.array([0.05, 1.1, 0.9]))
 
 
 def test_folded_isotropic_viscous_contacts_equal_the_event_path():

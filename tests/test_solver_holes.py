@@ -8,6 +8,7 @@ import pytest
 import crawler_env as ce
 from crawler_env import examples as ex
 from crawler_env.gaits import DiscreteGaitSpace
+from crawler_env.tasks import GaitTask
 
 RNG = np.random.default_rng(20261213)
 
@@ -119,7 +120,7 @@ def test_tabulated_gait_does_not_depend_on_the_resolution():
     v = {n: ce.limit_cycle(c, n_steps=n).average_velocity for n in (K, 2 * K, 8 * K)}
     assert v[2 * K] == pytest.approx(v[K], rel=1e-10)  # knots on the grid either way: the same crawler
     assert v[8 * K] == pytest.approx(v[K], rel=1e-4)  # only the grips' linear variation inside a step remains
-    smooth = space.limit_cycles(action, n_steps=8 * K).average_velocity[0]
+    smooth = GaitTask(space, n_steps=8 * K).solve(action, strict=True).average_velocity[0]
     assert abs(v[K] - smooth) > 1e-6 * abs(smooth)  # the tabulated crawler is its own crawler, not the smooth gait
 
 

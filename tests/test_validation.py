@@ -153,6 +153,7 @@ def test_inconsistent_sampled_arrays_are_refused(field, change, match):
 
 def test_batched_gait_path_validates_contexts_and_handles_empty_batches():
     from crawler_env.gaits import DiscreteGaitSpace
+    from crawler_env.tasks import GaitTask
 
     space = DiscreteGaitSpace()
     a = np.zeros(space.dim)
@@ -163,8 +164,8 @@ def test_batched_gait_path_validates_contexts_and_handles_empty_batches():
         ([0, 1], "shape"),
     ):
         with pytest.raises(ValueError, match=match):
-            space.limit_cycles(a, ctx)
-    assert len(space.limit_cycles(np.zeros((0, space.dim)))) == 0
+            GaitTask(space).solve(a, ctx)
+    assert len(GaitTask(space).solve(np.zeros((0, space.dim)))) == 0
 
 
 def test_an_orbit_far_outside_the_bounds_does_not_settle_in_round_off():

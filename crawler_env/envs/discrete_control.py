@@ -8,9 +8,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from ..solver import poincare_pairs
-from .discrete_gait import _GaitTask
-from .evaluation import draw_context
+from .discrete_gait import discrete_gait_task
 
 
 class DiscreteControlEnv(gym.Env):
@@ -49,6 +47,10 @@ class DiscreteControlEnv(gym.Env):
     Those of ``DiscreteGait-v0`` (except the reward mode), and `initial_velocity_range`
     (float, float), default (-1, 1).
 
+    ## The task
+    ``env.unwrapped.task`` is the ``crawler_env.tasks.GaitTask`` of ``DiscreteGait-v0``; each step is
+    its ``task.period(action, context, v)``. ``env.unwrapped.context`` and ``.velocity`` are the state.
+
     ## Version History
     * v0: initial version.
     """
@@ -62,18 +64,27 @@ class DiscreteControlEnv(gym.Env):
         if not (np.isfinite(lo) and np.isfinite(hi) and lo <= hi):
             raise ValueError("initial_velocity_range must be a finite (low, high) pair")
         self.v_range = (lo, hi)
-        self.task = _GaitTask(**kwargs)
-        self.action_space = self.task.action_space
+        self.task = discrete_gait_task(**kwargs)
+        self.action_space = spaces.Box(-1.0, 1.0, (self.task.dim,), np.float32)
         bound = 100.0 + 10 * max(abs(lo), abs(hi))
-        low = np.array([-bound, -np.pi / 2, 0.0, 0.0], dtype=np.float32)
-        high = np.array(
-            [bound, np.pi / 2, max(10.0, self.task.ranges[1, 1]), max(10.0, self.task.ranges[2, 1])], dtype=np.float32
-        )
+        c_low, c_high = self.task.ranges.box()
+        low = np.concatenate([[-bound], c_low]).astype(np.float32)
+        high = np.concatenate([[bound], c_high]).astype(np.float32)
         self.observation_space = spaces.Box(low, high, (4,), np.float32)
         self.render_mode = render_mode
         self._v = 0.0
-        self._context = self.task.ranges.mean(axis=1)
-        self._action = np.zeros(self.task.space.dim)
+        self._context = self.task.ranges.nominal
+        self._action = np.zeros(self.task.dim)
+
+    @property
+    def context(self) -> np.ndarray:
+        """``[slope, friction_scale, mass_scale]`` of the current episode, shape (3,)."""
+        return self._context.copy()
+
+    @property
+    def velocity(self) -> float:
+        """Barycentre velocity at the start of the next period, m/s."""
+        return self._v
 
     def _obs(self) -> np.ndarray:
         return np.concatenate([[self._v / self.task.space.velocity_unit], self._context]).astype(np.float32)
@@ -81,31 +92,25 @@ class DiscreteControlEnv(gym.Env):
     def reset(self, *, seed: int | None = None, options: dict | None = None) -> tuple[np.ndarray, dict]:
         super().reset(seed=seed)
         self._v = float(self.np_random.uniform(*self.v_range)) * self.task.space.velocity_unit
-        self._context = draw_context(self.np_random, self.task.ranges)
+        self._context = self.task.ranges.draw(self.np_random)
         return self._obs(), {"velocity": self._v}
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict]:
-        space, n = self.task.space, self.task.n_steps
-        a = space.check_actions(action)
+        a = self.task.space.check_actions(action)
+        if a.shape[0] != 1:
+            raise ValueError(f"action must have shape ({self.task.dim},), got {np.shape(action)}")
         self._action = a[0]
-        sampled = space.sample(a, self._context[None], n)
-        lo, hi = sampled.dissipation_bounds(strict=False)
-        v0 = self._v
-        if not (np.isfinite(lo[0]) and np.isfinite(hi[0])):
-            return self._obs(), self.task.failure_reward, False, False, {"valid": False, "velocity": v0}
-        res = poincare_pairs(sampled, np.zeros(1, dtype=np.int64), np.array([v0]))
-        self._v = float(res.v_end[0])
-        average = float(res.displacement[0]) / space.period
-        cost = float(space.actuation_cost(a, n)[0]) if self.task.cost_weight else 0.0
-        forward = average / space.velocity_unit
+        res = self.task.period(a, self._context, self._v)
+        self._v = res.v_end
         info = {
-            "valid": True,
+            "valid": res.valid,
             "velocity": self._v,
-            "average_velocity": average,
-            "reward_forward": forward,
-            "reward_ctrl": -self.task.cost_weight * cost,
+            "average_velocity": res.average_velocity,
+            "reward_forward": res.reward_forward,
+            "reward_ctrl": res.reward_ctrl,
+            "actuation_cost": res.actuation_cost,
         }
-        return self._obs(), forward - self.task.cost_weight * cost, False, False, info
+        return self._obs(), res.reward, False, False, info
 
     def render(self) -> np.ndarray | None:
         if self.render_mode is None:
@@ -113,6 +118,6 @@ class DiscreteControlEnv(gym.Env):
             return None
         from .render import cycle_frame
 
-        sampled = self.task.space.sample(self._action, self._context, self.task.n_steps)
+        sampled = self.task.sample(self._action, self._context)
         grips = self.task.space.decode(self._action, self.task.n_steps).grips[0]
         return cycle_frame(sampled, self._v, grips, float("nan"), "DiscreteControl-v0", periods=1)

@@ -1,0 +1,102 @@
+"""The gait task: the one door from envs and agents to the physics (every registered env has one)."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import crawler_env
+import crawler_env.gaits
+from crawler_env.body_gaits import BodyGaitSpace
+from crawler_env.envs import ENV_IDS
+from crawler_env.gaits import DiscreteGaitSpace
+from crawler_env.tasks import ContextRanges, GaitSpace, GaitTask
+
+RANGES = dict(slope_range=(-0.03, 0.08), friction_scale_range=(0.8, 1.2), mass_scale_range=(0.9, 1.1))
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_every_env_is_a_shell_over_its_public_task(env_id):
+    env = gym.make(env_id, **RANGES)
+    base = env.unwrapped
+    assert isinstance(base.task, GaitTask) and isinstance(base.task.space, GaitSpace)
+    rng = np.random.default_rng(5)
+    for seed in (3, 4):
+        env.reset(seed=seed)
+        ctx = base.context
+        assert ctx.shape == (3,) and np.all(ctx[:, None] >= base.task.ranges.array[:, :1] - 1e-12)
+        action = rng.uniform(-1, 1, base.task.dim)
+        if env_id.endswith("DiscreteControl-v0"):
+            v = base.velocity
+            expected = base.task.period(action, ctx, v)
+            _, reward, *_ = env.step(action)
+            assert reward == expected.reward and base.velocity == expected.v_end
+        else:
+            expected = base.task.evaluate(action, ctx)
+            _, reward, _, _, info = env.step(action)
+            assert reward == expected.reward[0] and info["velocity"] == expected.velocity[0]
+
+
+@pytest.mark.parametrize("env_id", ["crawler_env/DiscreteGait-v0", "crawler_env/ContinuousGait-v0"])
+def test_native_vector_envs_equal_single_envs_seed_for_seed(env_id):
+    venv = gym.make_vec(env_id, num_envs=3, **RANGES)
+    assert isinstance(venv, crawler_env.envs.GaitVectorEnv)
+    obs, _ = venv.reset(seed=21)
+    actions = np.random.default_rng(1).uniform(-1, 1, venv.action_space.shape)
+    _, rewards, term, _, info = venv.step(actions)
+    assert term.all() and info["valid"].all()
+    for i in range(3):
+        env = gym.make(env_id, **RANGES)
+        o, _ = env.reset(seed=21 + i)
+        np.testing.assert_array_equal(o, obs[i])
+        assert env.step(actions[i])[1] == rewards[i]
+
+
+def test_a_body_without_attractor_fails_alone_in_its_batch():
+    # friction a tenth of nominal on a 0.4 rad slope cannot hold the body: that gait is invalid, the
+    # others of the batch are solved (no construction-time check raises for the whole batch)
+    task = GaitTask(BodyGaitSpace(cells=12), failure_reward=-3.0)
+    actions = np.random.default_rng(2).uniform(-1, 1, (3, 4))
+    contexts = np.array([[0.0, 1.0, 1.0], [0.4, 0.1, 1.0], [0.02, 1.1, 0.9]])
+    res = task.evaluate(actions, contexts)
+    assert res.valid.tolist() == [True, False, True]
+    assert res.reward[1] == -3.0 and np.all(res.reward[[0, 2]] > -3.0)
+    with pytest.raises(ValueError, match="attractor|hold"):
+        task.space.crawler(actions[1], contexts[1])  # the checked crawler says why
+
+
+def test_task_rejects_bad_settings_with_clear_errors():
+    space = DiscreteGaitSpace()
+    with pytest.raises(TypeError, match="GaitSpace"):
+        GaitTask(object())
+    with pytest.raises(ValueError, match="reward_mode"):
+        GaitTask(space, reward_mode="best")
+    with pytest.raises(ValueError, match="actuation_cost_weight"):
+        GaitTask(space, actuation_cost_weight=-1.0)
+    with pytest.raises(ValueError, match="failure_reward"):
+        GaitTask(space, failure_reward=float("nan"))
+    with pytest.raises(ValueError, match="slope"):
+        ContextRanges(slope=(0.0, 2.0))
+    with pytest.raises(ValueError, match="low <= high"):
+        ContextRanges(friction_scale=(1.2, 0.8))
+    with pytest.raises(ValueError, match="finite"):
+        GaitTask(space).evaluate(np.full(space.dim, np.nan))
+    with pytest.raises(ValueError, match="context"):
+        GaitTask(space).evaluate(np.zeros(space.dim), [0.0, 1.0])
+
+
+def test_gait_parameterisation_does_not_solve():
+    # the layers: gaits build crawlers, tasks solve them
+    assert not hasattr(crawler_env.gaits, "limit_cycles") and not hasattr(DiscreteGaitSpace, "limit_cycles")
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_cma_baseline_runs_on_every_env_through_the_task(env_id):
+    from agents.baselines import CMAESBaseline
+
+    b = CMAESBaseline(env_id, {"n_steps": 64}, seed=1, popsize=8).learn(32)
+    task = gym.make(env_id, n_steps=64).unwrapped.task
+    best = task.evaluate(b.best_action, task.ranges.nominal).reward[0]
+    assert best == pytest.approx(b.best_reward, rel=1e-6, abs=1e-9)  # float32 action, same gait
+    assert b.curve[-1][1] >= b.curve[0][1]
