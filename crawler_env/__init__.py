@@ -5,6 +5,7 @@ Gidoni, Margheri & Rebelo (2022), "Limit cycles for dynamic crawling locomotors 
 periodic prescribed shape". ``import crawler_env`` does not import torch.
 """
 
+from . import _numba_cache  # noqa: F401  first: a read-only install gets a cache folder before any kernel is defined
 from .friction import (
     FrictionLaw,
     StribeckTable,

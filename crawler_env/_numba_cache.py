@@ -1,0 +1,53 @@
+"""Where numba keeps the compiled kernels (``cache=True``): beside the sources, else numba's user
+cache. A read-only install with no writable home has neither, and numba then refuses to define the
+kernels ("cannot cache function ...: no locator available") at import; this module gives such an
+install a temporary cache folder instead, with a warning, before any kernel is defined."""
+
+from __future__ import annotations
+
+import os
+import tempfile
+import warnings
+from pathlib import Path
+
+
+def _writable(folder: Path) -> bool:
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        tempfile.TemporaryFile(dir=folder).close()
+        return True
+    except OSError:
+        return False
+
+
+def _user_cache() -> Path:
+    from numba.misc.appdirs import AppDirs  # numba's own: the folder its user-wide locator uses
+
+    return Path(AppDirs(appname="numba", appauthor=False).user_cache_dir)
+
+
+def ensure_cache() -> Path | None:
+    """Point numba at a temporary cache folder when neither of its own can be written.
+
+    Returns the folder chosen, or None when numba's own locators will do (or ``NUMBA_CACHE_DIR``
+    is set: the user decided)."""
+    if os.environ.get("NUMBA_CACHE_DIR") or _writable(Path(__file__).parent / "__pycache__") or _writable(_user_cache()):
+        return None
+    uid = os.getuid() if hasattr(os, "getuid") else "user"
+    folder = Path(tempfile.gettempdir()) / f"crawler_env-numba-cache-{uid}"
+    if not _writable(folder):
+        folder = Path(tempfile.mkdtemp(prefix="crawler_env-numba-cache-"))
+    import numba
+
+    os.environ["NUMBA_CACHE_DIR"] = str(folder)
+    numba.config.CACHE_DIR = str(folder)
+    warnings.warn(
+        f"crawler_env: neither the package folder nor numba's user cache is writable; compiled kernels are "
+        f"cached in {folder} (set NUMBA_CACHE_DIR to choose a folder)",
+        RuntimeWarning,
+        stacklevel=3,
+    )
+    return folder
+
+
+ensure_cache()
