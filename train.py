@@ -49,6 +49,7 @@ def summary(metrics: dict) -> str:
         f"fraction of CMA-ES: {frac:.3f}" if frac else "fraction of CMA-ES: n/a",
         f"unique gait: {chk['unique']}; converges regardless of initial state: {chk['converges_regardless']} "
         f"({len(chk['v0'])} initial states)",
+        *([f"closed loop: {metrics['closed_loop_check']['verdict']}"] if metrics.get("closed_loop_check") else []),
         f"training time: {metrics['timings']['train_seconds']:.1f} s",
         "",
     ]

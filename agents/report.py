@@ -39,13 +39,21 @@ def write_report(path: Path, opts, learned, curve, baselines: dict) -> None:
         ax[0, 0].legend(loc="upper left", fontsize=7)
     ax[0, 0].set(title="gait over one period", xlabel="t (s)")
     chk = learned.check
-    picks = np.unique(np.linspace(0, chk.v0.size - 1, 6).astype(int))
-    for j in picks:
-        traj = simulate(sampled, float(chk.v0[j]), 6)
-        ax[0, 1].plot(traj.t, traj.velocity, lw=0.9, label=f"v0 = {chk.v0[j]:+.3f}")
-    verdict = "one cycle from every state" if chk.converges_regardless else "NOT one cycle from every state"
-    ax[0, 1].set(title=f"v from several initial states: {verdict}", xlabel="t (s)", ylabel="v (m/s)")
-    ax[0, 1].legend(fontsize=7)
+    if learned.closed_loop is not None:  # the policy's own loop: velocity at each period start
+        cl = learned.closed_loop
+        for j in range(cl.v0.size):
+            ax[0, 1].plot(np.arange(cl.velocities.shape[1]), cl.velocities[j], lw=0.8, color=f"C{max(cl.regimes[j], 0) % 10}")
+        short = "one regime" if cl.converges_regardless else cl.verdict.split(":")[0]
+        ax[0, 1].set(title=f"closed loop, {cl.v0.size} initial states: {short}", xlabel="period", ylabel="v at start (m/s)")
+        ax[0, 1].set_xlim(0, min(cl.velocities.shape[1] - 1, max(10, 3 * int(cl.settled_after.max()) + 5)))
+    else:
+        picks = np.unique(np.linspace(0, chk.v0.size - 1, 6).astype(int))
+        for j in picks:
+            traj = simulate(sampled, float(chk.v0[j]), 6)
+            ax[0, 1].plot(traj.t, traj.velocity, lw=0.9, label=f"v0 = {chk.v0[j]:+.3f}")
+        verdict = "one cycle from every state" if chk.converges_regardless else "depends on the initial state"
+        ax[0, 1].set(title=f"v from several initial states: {verdict}", xlabel="t (s)", ylabel="v (m/s)")
+        ax[0, 1].legend(fontsize=7)
     traj = simulate(sampled, float(chk.alpha), 4)
     for q in range(traj.points.shape[1]):
         ax[1, 0].plot(traj.t, 1e3 * traj.points[:, q], lw=1)

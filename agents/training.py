@@ -219,6 +219,8 @@ def _metrics(opts: TrainOptions, learned: GaitReport, baselines: dict, curve, se
         },
         "baselines": baselines,
         "convergence_check": learned.check.to_dict(),
+        "closed_loop_check": learned.closed_loop.to_dict() if learned.closed_loop else None,
+        "converges_regardless": learned.converges_regardless,
         "learning_curve": [list(p) for p in curve],
         "timings": {"train_seconds": seconds},
         "versions": {

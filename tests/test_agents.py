@@ -35,6 +35,32 @@ def test_training_smoke_per_algorithm(algo, tmp_path):
         assert (tmp_path / algo / name).stat().st_size > 0
 
 
+@pytest.mark.parametrize("env_id", ["crawler_env/ContinuousGait-v0", "crawler_env/DiscreteControl-v0"])
+def test_training_on_every_other_env_writes_every_output_with_baselines_and_checks(env_id, tmp_path):
+    out = tmp_path / "run"
+    opts = TrainOptions(
+        env=env_id,
+        timesteps=128,
+        n_envs=4,
+        out=str(out),
+        eval_freq=64,
+        checkpoint_freq=64,
+        progress_bar=False,
+        env_kwargs={"n_steps": 64},
+    )
+    metrics = train.train(opts)
+    for name in ("model.zip", "metrics.json", "gait.json", "report.png"):
+        assert (out / name).stat().st_size > 0
+    assert set(metrics["baselines"]) == {"cma", "random"} and metrics["fraction_of_cma"] is not None
+    assert set(metrics["hyperparameters"]) == {"ppo", "cma", "random"}
+    assert metrics["convergence_check"]["agrees"]
+    closed = metrics["closed_loop_check"]
+    if env_id.endswith("DiscreteControl-v0"):
+        assert closed["verdict"] and len(closed["v0"]) == 21 and metrics["converges_regardless"] == closed["converges_regardless"]
+    else:
+        assert closed is None
+
+
 def test_train_py_end_to_end_and_refuses_to_overwrite(tmp_path):
     out = tmp_path / "run"
     cmd = [
