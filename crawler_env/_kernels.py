@@ -23,15 +23,58 @@ inside the batch kernels; the hot loop reads scalars from it and creates no arra
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
+
+
+class Raw(NamedTuple):
+    """The arrays of a sampled batch the kernels read (``SampledCrawler.raw()``; see ``sampled.py``
+    for shapes and units): numba compiles a NamedTuple, so no kernel reads a field by position."""
+
+    period: np.ndarray
+    mass: np.ndarray
+    load: np.ndarray
+    w: np.ndarray
+    mu_plus: np.ndarray
+    mu_minus: np.ndarray
+    c_plus: np.ndarray
+    c_minus: np.ndarray
+    psi_scale: np.ndarray
+    psi_u: np.ndarray
+    psi_v: np.ndarray
+    psi_n: np.ndarray
+    ramp_wa: np.ndarray
+    ramp_wb: np.ndarray
+    ramp_mu_plus: np.ndarray
+    ramp_mu_minus: np.ndarray
+    h: np.ndarray
+    kink: np.ndarray
+
+
+class Summary(NamedTuple):
+    """Per gait, shape (G,) unless noted (``summarize``): dissipation bounds v_-, v_+ (m/s, NaN where that
+    side has none), the far mean forces behind them (N, shape (G, 2): forward, backward), the velocity
+    scale max |w| (m/s, floored at 1e-3), and whether the friction is monotone."""
+
+    v_minus: np.ndarray
+    v_plus: np.ndarray
+    far_force: np.ndarray
+    velocity_scale: np.ndarray
+    monotone: np.ndarray
+
 
 STATUS_OK = 0
 STATUS_EVENTS = 1  # more events in one step than breakpoints: cannot happen in exact arithmetic
 STATUS_PERIODS = 2  # a bounded search ran out of periods
 
 _INF = np.inf
+
+# events of a step besides breakpoints (numbered 0 ... : contacts, ramp breakpoints, Stribeck knots)
+EV_END = -1  # the step's end
+EV_RELEASE_FORWARD = -2  # a stuck contact's friction stops holding it: it slips forward
+EV_RELEASE_BACKWARD = -3  # ... backward
 
 TABLE = """Columns of a table row (step k), for P point contacts and R ramp cells:
     [9i, 9i + 9)      contact i: w at the step start, its slope over the step, w at the step end,
@@ -169,7 +212,7 @@ def _limited_slope(wp, w, wn, inv_b, inv_c, inv_f, back, ahead):
 @njit(cache=True, error_model="numpy")
 def _velocity_peak(g, raw):
     """max |w| over contacts, ramp ends and steps of gait g, floored at 1e-3 m/s: its velocity scale."""
-    w, wa, wb = raw[3], raw[12], raw[13]
+    w, wa, wb = raw.w, raw.ramp_wa, raw.ramp_wb
     N, P = w.shape[1], w.shape[2]
     R = wa.shape[2]
     peak = 1e-3
@@ -402,7 +445,7 @@ def _ramp_scratch(R):
 @njit(cache=True, error_model="numpy")
 def fill_tables(g, raw, D, sps):
     """Gait g's packed table (see ``TABLE``) into D, shape (N, C), and its Stribeck scales over M
-    into sps, shape (N, P). ``raw``: the arrays of ``SampledCrawler.raw()``. Returns whether the
+    into sps, shape (N, P). ``raw``: a ``Raw`` (``SampledCrawler.raw()``). Returns whether the
     gait has a Stribeck part.
 
     Within a step, contact i's slip offset is linear in time, ``w_k + sigma_k (t - t_mid)``
@@ -411,8 +454,9 @@ def fill_tables(g, raw, D, sps):
     velocities the integrator meets move with the shape, which makes the scheme second order
     for smooth gaits and exact for piecewise-linear ones.
     """
-    M, load, w, mup, mum, cp, cm, ps = raw[1], raw[2], raw[3], raw[4], raw[5], raw[6], raw[7], raw[8]
-    psn, wa, wb, rmp, rmm, hs, kink = raw[11], raw[12], raw[13], raw[14], raw[15], raw[16], raw[17]
+    M, load, w, ps = raw.mass, raw.load, raw.w, raw.psi_scale
+    mup, mum, cp, cm = raw.mu_plus, raw.mu_minus, raw.c_plus, raw.c_minus
+    psn, wa, wb, rmp, rmm, hs, kink = raw.psi_n, raw.ramp_wa, raw.ramp_wb, raw.ramp_mu_plus, raw.ramp_mu_minus, raw.h, raw.kink
     P = w.shape[2]
     R = wa.shape[2]
     N = w.shape[1]
@@ -481,9 +525,9 @@ def fill_tables(g, raw, D, sps):
 @njit(cache=True, error_model="numpy")
 def build_tables(raw):
     """Kernel arguments of every gait: (tables (G, N, C), Stribeck flag (G,), scales (G, N, P))."""
-    w = raw[3]
+    w = raw.w
     G, N, P = w.shape
-    R = raw[12].shape[2]
+    R = raw.ramp_wa.shape[2]
     D = np.empty((G, N, table_width(P, R)))
     sps = np.empty((G, N, P))
     stri = np.empty(G, dtype=np.bool_)
@@ -891,18 +935,18 @@ def _step(v, k, kp, D, P, R, c, S, max_events, X):
             gm = Am - bm * v
             r = -sc
             t_ev = h - s
-            ev = -1
+            ev = EV_END
             # viscous parts change the friction bounds along v = -w_c(t): they may stop holding
             dgp = bep + bp * sc
             dgm = bem + bm * sc
             if dgp > 0.0:
                 t = (r - gp) / dgp
                 if 0.0 < t < t_ev:
-                    t_ev, ev = t, -2
+                    t_ev, ev = t, EV_RELEASE_FORWARD
             if dgm < 0.0:
                 t = (r - gm) / dgm
                 if 0.0 < t < t_ev:
-                    t_ev, ev = t, -3
+                    t_ev, ev = t, EV_RELEASE_BACKWARD
             for n in range(n_events):
                 j = _scanned(k, D, P, R, n, X)
                 oj = _CW * j
@@ -935,13 +979,13 @@ def _step(v, k, kp, D, P, R, c, S, max_events, X):
                             if 0.0 < t < t_ev:
                                 t_ev, ev = t, P + 2 * R + 2 * j + side
             x -= (w0c + sc * (s + 0.5 * t_ev)) * t_ev
-            if ev == -1:
+            if ev == EV_END:
                 return -w1c, x, 0.0, STATUS_OK
             s += t_ev
             v = -(w0c + sc * s)
             z2 = -1
-            if ev == -2 or ev == -3:
-                z1, s1 = stuck, (1 if ev == -2 else -1)
+            if ev == EV_RELEASE_FORWARD or ev == EV_RELEASE_BACKWARD:
+                z1, s1 = stuck, (1 if ev == EV_RELEASE_FORWARD else -1)
                 stuck = -1
                 continue
             if ev >= P + 2 * R:  # a Stribeck knot: G continuous, only its slope changes
@@ -974,7 +1018,7 @@ def _step(v, k, kp, D, P, R, c, S, max_events, X):
         A, beta, b = _G(v, s, k, D, P, R, z1, s1, z2, s2, S, np.nan, X)
         g = A - b * v
         t_ev = h - s
-        ev = -1
+        ev = EV_END
         for n in range(n_events):
             i = _scanned(k, D, P, R, n, X)
             o = _CW * i
@@ -1009,7 +1053,7 @@ def _step(v, k, kp, D, P, R, c, S, max_events, X):
                             t_ev, ev = t, P + 2 * R + 2 * i + side
         e, p1, p2, p3 = _flow_coefficients(b, t_ev)
         x += v * t_ev + g * p2 + beta * p3
-        if ev == -1:
+        if ev == EV_END:
             return v + g * p1 + beta * p2, x, d * e, STATUS_OK
         if ev >= P + 2 * R:  # a Stribeck knot: lands exactly on it, no saltation (G continuous)
             if S is not None:
@@ -1364,10 +1408,10 @@ def monotone_attractor(v_start, v_lo, v_hi, v_tol, g_tol, width_tol, max_periods
 @njit(cache=True, error_model="numpy")
 def _scratch(raw):
     """Table, Stribeck scales and motion record for one gait at a time (reused across a batch)."""
-    w = raw[3]
+    w = raw.w
     N = w.shape[1]
     P = w.shape[2]
-    D = np.empty((N, table_width(P, raw[12].shape[2])))
+    D = np.empty((N, table_width(P, raw.ramp_wa.shape[2])))
     return D, np.empty((N, P)), np.empty((3, N))
 
 
@@ -1378,7 +1422,7 @@ def monotone_attractor_batch(v_start, v_lo, v_hi, v_tol, g_tol, width_tol, max_p
     Starts and tolerances are per gait, shape (G,). Each gait's table is built into one
     scratch buffer just before it is solved, so the batch needs no memory per gait.
     """
-    T, psu, psv, psn = raw[0], raw[9], raw[10], raw[11]
+    T, psu, psv, psn = raw.period, raw.psi_u, raw.psi_v, raw.psi_n
     G = T.shape[0]
     out = np.empty((G, 6))
     used = np.empty(G, dtype=np.int64)
@@ -1496,8 +1540,10 @@ def summarize(raw):
     """Per gait: dissipation bounds (v_-, v_+; NaN where that side has none), the far mean forces (N, forward
     and backward) behind them, the velocity scale ``max |w|`` (floored at 1e-3 m/s), and whether the
     friction is monotone."""
-    T, M, B, w, mup, mum, cp, cm, ps, psu, psv, psn = raw[:12]
-    rmp, rmm, hs = raw[14], raw[15], raw[16]
+    T, M, B, w = raw.period, raw.mass, raw.load, raw.w
+    mup, mum, cp, cm, ps = raw.mu_plus, raw.mu_minus, raw.c_plus, raw.c_minus, raw.psi_scale
+    psu, psv, psn = raw.psi_u, raw.psi_v, raw.psi_n
+    rmp, rmm, hs = raw.ramp_mu_plus, raw.ramp_mu_minus, raw.h
     G, N, P = w.shape
     lo = np.empty(G)
     hi = np.empty(G)

@@ -85,35 +85,16 @@ class SampledCrawler:
     @property
     def monotone(self) -> np.ndarray:
         """Per gait: no Stribeck part anywhere, so ``g = Phi - id`` is non-increasing."""
-        return self._summary[4]
+        return self._summary.monotone
 
     @property
     def velocity_scale(self) -> np.ndarray:
         """max |w| over contacts, ramps and steps (m/s), floored at 1e-3 m/s: the scale of tolerances."""
-        return self._summary[3]
+        return self._summary.velocity_scale
 
-    def raw(self) -> tuple:
-        """The arrays the compiled kernels read, in their order (``_kernels.fill_tables``)."""
-        return (
-            self.period,
-            self.mass,
-            self.load,
-            self.w,
-            self.mu_plus,
-            self.mu_minus,
-            self.c_plus,
-            self.c_minus,
-            self.psi_scale,
-            self.psi_u,
-            self.psi_v,
-            self.psi_n,
-            self.ramp_wa,
-            self.ramp_wb,
-            self.ramp_mu_plus,
-            self.ramp_mu_minus,
-            self.h,
-            self.kink,
-        )
+    def raw(self) -> K.Raw:
+        """The arrays the compiled kernels read, by name (``_kernels.Raw``)."""
+        return K.Raw(*(getattr(self, name) for name in K.Raw._fields))
 
     @property
     def t(self) -> np.ndarray:
@@ -121,8 +102,8 @@ class SampledCrawler:
         return np.concatenate([np.zeros((self.n_gaits, 1)), np.cumsum(self.h, axis=1)], axis=1)
 
     @cached_property
-    def _summary(self) -> tuple:
-        return K.summarize(self.raw())
+    def _summary(self) -> K.Summary:
+        return K.Summary(*K.summarize(self.raw()))
 
     @cached_property
     def _tables(self) -> tuple:
@@ -154,7 +135,7 @@ class SampledCrawler:
         Raises:
             ValueError: if the friction can never hold the load (no attractor).
         """
-        lo, hi, force, _, _ = self._summary
+        lo, hi, force = self._summary.v_minus, self._summary.v_plus, self._summary.far_force
         bad = np.isnan(lo) | np.isnan(hi)
         if strict and np.any(bad):
             g = int(np.argmax(bad))
