@@ -119,8 +119,12 @@ def _sb3_class(algo: str):
 
 def train_sb3(opts: TrainOptions, out: Path):
     """Train (or resume) an SB3 model; returns (model, learning curve)."""
+    import torch
     from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback
 
+    # the policy nets are tiny: torch on one thread leaves the cores to the batched gait solves
+    # (numba's threads), instead of the two pools fighting over them
+    torch.set_num_threads(1)
     cls = _sb3_class(opts.algo)
     venv = make_sb3_env(opts.env, opts.n_envs, opts.seed, opts.env_kwargs)
     ckpts = sorted((out / "checkpoints").glob("*.zip"), key=lambda p: p.stat().st_mtime)

@@ -14,8 +14,9 @@ import argparse
 import os
 import time
 
-os.environ.setdefault("NUMBA_NUM_THREADS", "1")
+os.environ.setdefault("NUMBA_NUM_THREADS", "1")  # one thread unless asked: the per-core figure
 
+import numba
 import numpy as np
 from scipy.integrate import solve_ivp
 
@@ -72,11 +73,12 @@ def main() -> None:
     n = args.steps
     task = GaitTask(space, n_steps=n)
     task.solve(actions[:4])  # compile (cached on disk after the first run)
-    times = []
+    times, walls = [], []
     for _ in range(args.repeats):
-        t0 = time.process_time()
+        t0, w0 = time.process_time(), time.perf_counter()
         res = task.solve(actions, strict=True)
         times.append(time.process_time() - t0)
+        walls.append(time.perf_counter() - w0)
     best = min(times)
     ours = args.gaits / best
     print(
@@ -84,6 +86,10 @@ def main() -> None:
         f"gaits in {best:.3f} s CPU (best of {args.repeats}, worst {max(times):.3f} s): {ours:.0f} limit cycles/s with "
         f"verdict; unique {res.unique.mean():.3f}, converged {res.converged.mean():.3f}, mean Poincare-map evaluations "
         f"{res.periods.mean():.1f}"
+    )
+    print(
+        f"  wall time on {numba.get_num_threads()} thread(s) (NUMBA_NUM_THREADS): best {min(walls):.3f} s, worst "
+        f"{max(walls):.3f} s: {args.gaits / min(walls):.0f} limit cycles/s"
     )
     m = args.accuracy_gaits
     if m:

@@ -26,7 +26,7 @@ import math
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 
 class Raw(NamedTuple):
@@ -1416,35 +1416,15 @@ def _scratch(raw):
 
 
 @njit(cache=True, error_model="numpy")
-def monotone_attractor_batch(v_start, v_lo, v_hi, v_tol, g_tol, width_tol, max_periods, raw):
-    """``monotone_attractor`` for every gait of ``raw`` (``SampledCrawler.raw()``).
-
-    Starts and tolerances are per gait, shape (G,). Each gait's table is built into one
-    scratch buffer just before it is solved, so the batch needs no memory per gait.
-    """
-    T, psu, psv, psn = raw.period, raw.psi_u, raw.psi_v, raw.psi_n
-    G = T.shape[0]
-    out = np.empty((G, 6))
-    used = np.empty(G, dtype=np.int64)
-    st = np.empty(G, dtype=np.int64)
+def _attractor_block(first, last, v_start, v_lo, v_hi, v_tol, g_tol, width_tol, max_periods, raw, out, used, st):
+    """``monotone_attractor`` for gaits first ... last - 1 into out, used, st, with one scratch buffer:
+    each gait's table is built into it just before it is solved (and fully rewritten by the next)."""
+    psu, psv, psn = raw.psi_u, raw.psi_v, raw.psi_n
     D, sps, rec = _scratch(raw)
-    for g in range(G):
+    for g in range(first, last):
         stri = fill_tables(g, raw, D, sps)
         a, b, dxa, dxb, da, res, u, s = monotone_attractor(
-            v_start[g],
-            v_lo[g],
-            v_hi[g],
-            v_tol[g],
-            g_tol[g],
-            width_tol[g],
-            max_periods,
-            D,
-            stri,
-            sps,
-            psu[g],
-            psv[g],
-            psn[g],
-            rec,
+            v_start[g], v_lo[g], v_hi[g], v_tol[g], g_tol[g], width_tol[g], max_periods, D, stri, sps, psu[g], psv[g], psn[g], rec
         )
         out[g, 0] = a
         out[g, 1] = b
@@ -1454,6 +1434,26 @@ def monotone_attractor_batch(v_start, v_lo, v_hi, v_tol, g_tol, width_tol, max_p
         out[g, 5] = res
         used[g] = u
         st[g] = s
+
+
+@njit(cache=True, parallel=True, error_model="numpy")
+def monotone_attractor_batch(v_start, v_lo, v_hi, v_tol, g_tol, width_tol, max_periods, raw, blocks):
+    """``monotone_attractor`` for every gait of ``raw`` (``SampledCrawler.raw()``), on every thread.
+
+    Starts and tolerances are per gait, shape (G,). The gaits are cut into ``blocks`` contiguous
+    blocks (a few per thread: ``numba.get_num_threads()``, which ``NUMBA_NUM_THREADS`` or
+    ``numba.set_num_threads`` bound), each solved with its own scratch buffer, so the batch needs no
+    memory per gait. A gait's result does not depend on its block: bit-identical for any thread count.
+    """
+    G = raw.period.shape[0]
+    out = np.empty((G, 6))
+    used = np.empty(G, dtype=np.int64)
+    st = np.empty(G, dtype=np.int64)
+    blocks = max(1, min(G, blocks))
+    for j in prange(blocks):
+        first = j * G // blocks
+        last = (j + 1) * G // blocks
+        _attractor_block(first, last, v_start, v_lo, v_hi, v_tol, g_tol, width_tol, max_periods, raw, out, used, st)
     return out, used, st
 
 

@@ -223,3 +223,25 @@ def test_limit_cycles_of_crawlers_of_different_structure_keep_their_order():
         one = ce.limit_cycle(c, n_steps=96)
         assert batch[g].average_velocity == pytest.approx(one.average_velocity, rel=1e-12, abs=1e-15)
         assert batch[g].unique == one.unique and batch.n_steps[g] == c.sample(96).n_steps
+
+
+# -- the batch kernel uses every thread; results do not depend on how many -----------------------------------
+
+
+def test_batched_limit_cycles_are_bit_identical_for_any_thread_count():
+    import numba
+
+    space = DiscreteGaitSpace()
+    sampled = space.sample(np.random.default_rng(11).uniform(-1, 1, (37, space.dim)), n_steps=128)
+    before = numba.get_num_threads()
+    runs = {}
+    try:
+        for n in sorted({1, min(2, numba.config.NUMBA_NUM_THREADS), numba.config.NUMBA_NUM_THREADS}):
+            numba.set_num_threads(n)
+            r = ce.limit_cycles(sampled, 128, from_rest=False)
+            runs[n] = np.stack([r.alpha, r.beta, r.average_velocity, r.derivative, r.periods])
+    finally:
+        numba.set_num_threads(before)
+    first = runs[1]
+    for r in runs.values():
+        np.testing.assert_array_equal(r, first)
