@@ -50,6 +50,11 @@ def summary(metrics: dict) -> str:
         f"unique gait: {chk['unique']}; converges regardless of initial state: {chk['converges_regardless']} "
         f"({len(chk['v0'])} initial states)",
         *([f"closed loop: {metrics['closed_loop_check']['verdict']}"] if metrics.get("closed_loop_check") else []),
+        *(
+            [f"held-out contexts: normalised score mean {ctx['mean_score']:.3f}, worst {ctx['worst_score']:.3f}"]
+            if (ctx := metrics.get("contextual"))
+            else []
+        ),
         f"training time: {metrics['timings']['train_seconds']:.1f} s",
         "",
     ]

@@ -25,12 +25,14 @@ class _Baseline:
     env_id: str
     env_kwargs: dict | None = None
     seed: int = 0
+    context: np.ndarray | None = None  # [slope, friction_scale, mass_scale] to optimise at; None: the nominal one
     best_action: np.ndarray | None = None
     best_reward: float = -np.inf
     curve: list[tuple[int, float, float]] = field(default_factory=list)  # (evaluations, best reward, seconds)
 
     def _evaluate(self, actions: np.ndarray) -> np.ndarray:
-        return self._task.evaluate(actions, self._task.ranges.nominal).reward
+        ctx = self._task.ranges.nominal if self.context is None else np.asarray(self.context, dtype=float)
+        return self._task.evaluate(actions, ctx).reward
 
     def _record(self, actions: np.ndarray, rewards: np.ndarray, evals: int, t0: float) -> None:
         j = int(np.argmax(rewards))

@@ -8,7 +8,7 @@ import gymnasium as gym
 import numpy as np
 
 
-def write_report(path: Path, opts, learned, curve, baselines: dict) -> None:
+def write_report(path: Path, opts, learned, curve, baselines: dict, contextual=None) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -18,7 +18,8 @@ def write_report(path: Path, opts, learned, curve, baselines: dict) -> None:
 
     env = gym.make(opts.env, **opts.env_kwargs).unwrapped
     env.reset(seed=opts.seed)
-    fig, ax = plt.subplots(2, 2, figsize=(11, 7.5), dpi=90)
+    cols = 3 if contextual is not None else 2
+    fig, ax = plt.subplots(2, cols, figsize=(5.5 * cols, 7.5), dpi=90)
     space, n = env.task.space, env.task.n_steps
     gait = space.decode(learned.action, n)
     sampled = env.task.sample(learned.action, env.context)
@@ -70,6 +71,20 @@ def write_report(path: Path, opts, learned, curve, baselines: dict) -> None:
         ax[1, 1].plot(bc[:, 0], bc[:, 1], lw=1, label=f"{name} (best so far)")
     ax[1, 1].set(title="learning curve", xlabel="gait evaluations", ylabel="reward")
     ax[1, 1].legend(fontsize=7)
+    if contextual is not None:  # held-out contexts: the policy against the per-context optimum
+        c = contextual
+        k = np.arange(len(c.contexts))
+        for off, (name, vals) in enumerate(
+            (("policy", c.policy), ("CMA-ES at the context", c.optimum), ("blind gait", c.blind), ("random mean", c.random_mean))
+        ):
+            ax[0, 2].bar(k + 0.2 * off - 0.3, vals, 0.2, label=name)
+        ax[0, 2].set(title="held-out contexts: reward", xlabel="context (index in metrics.json)", ylabel="reward")
+        ax[0, 2].legend(fontsize=7)
+        ax[1, 2].bar(k, c.score, color="C0")
+        ax[1, 2].axhline(1.0, color="k", lw=0.8, ls="--")
+        ax[1, 2].set(
+            title=f"normalised score: mean {c.mean_score:.2f}, worst {c.worst_score:.2f}", xlabel="context", ylabel="score"
+        )
     fig.tight_layout()
     fig.savefig(path)
     plt.close(fig)

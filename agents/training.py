@@ -42,6 +42,10 @@ class TrainOptions:
     checkpoint_freq: int = field(default=4_096, metadata={"help": "save a checkpoint every this many timesteps"})
     baselines: bool = field(default=True, metadata={"help": "also run CMA-ES and random search with the same budget"})
     progress_bar: bool = field(default=True, metadata={"help": "show a progress bar during training"})
+    context_budget: int = field(
+        default=512,
+        metadata={"help": "CMA-ES evaluations per held-out context (envs with context ranges; 0: no contextual evaluation)"},
+    )
     env_kwargs: dict[str, Any] = field(
         default_factory=dict, metadata={"help": "keyword arguments of the env (physics, context ranges, reward mode)"}
     )
@@ -195,12 +199,18 @@ def train(opts: TrainOptions) -> dict[str, Any]:
                 "seconds": time.perf_counter() - tb,
                 "curve": b.curve,
             }
+    contextual = None
+    if gym.make(opts.env, **opts.env_kwargs).unwrapped.task.ranges.randomised and opts.context_budget > 0:
+        from .contexts import contextual_evaluation
+
+        contextual = contextual_evaluation(policy, opts.env, opts.env_kwargs, opts.context_budget, seed=opts.seed)
     metrics = _metrics(opts, learned, baselines, curve, train_seconds)
+    metrics["contextual"] = contextual.to_dict() if contextual else None
     (out / "metrics.json").write_text(json.dumps(metrics, indent=2))
     (out / "gait.json").write_text(json.dumps(_gait_json(opts, learned), indent=1))
     from .report import write_report
 
-    write_report(out / "report.png", opts, learned, curve, baselines)
+    write_report(out / "report.png", opts, learned, curve, baselines, contextual)
     return metrics
 
 

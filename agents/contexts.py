@@ -1,0 +1,102 @@
+"""Contextual evaluation: one policy across terrains, against the per-context optimum.
+
+For an env whose task randomises its context, a fixed grid of held-out contexts (slope x friction
+scale x mass scale, spanning the ranges); in each, the reward of the policy's gait (it sees the
+context), of CMA-ES run at that context with a stated budget (the per-context optimum), of the
+context-blind gait (CMA-ES at the nominal context, deployed everywhere) and the mean of random gaits;
+and the **normalised score** ``(r - r_random) / (r_opt - r_random)``, 1 at the optimum (above 1 where
+the policy beats CMA-ES's budget), 0 at chance.
+Rewards are velocities over ``velocity_unit`` (minus costs), ``failure_reward`` for a gait without
+attractor, so a plain ratio to the optimum would be undefined where no gait climbs.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .baselines import CMAESBaseline
+
+
+@dataclass(frozen=True)
+class ContextualReport:
+    """Per held-out context (rows, shape (K,) unless noted) and the summary.
+
+    Attributes:
+        contexts: the grid, shape (K, 3) as ``[slope, friction_scale, mass_scale]``.
+        policy, optimum, blind, random_mean: rewards of the policy's gait, per-context CMA-ES, the
+            context-blind gait and the random gaits' mean.
+        policy_velocity, optimum_velocity: guaranteed velocities (m/s; NaN where the gait is invalid).
+        score: normalised score of the policy.
+        mean_score, worst_score: over the grid.
+        beats_blind: the policy is at least as good as the blind gait in every context where they differ.
+        budget: CMA-ES evaluations per context; random_gaits: gaits averaged for ``random_mean``.
+    """
+
+    contexts: np.ndarray
+    policy: np.ndarray
+    optimum: np.ndarray
+    blind: np.ndarray
+    random_mean: np.ndarray
+    policy_velocity: np.ndarray
+    optimum_velocity: np.ndarray
+    score: np.ndarray
+    mean_score: float
+    worst_score: float
+    beats_blind: bool
+    budget: int
+    random_gaits: int
+
+    def to_dict(self) -> dict:
+        return {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in self.__dict__.items()}
+
+
+def context_grid(ranges, per_axis: tuple[int, int, int] = (3, 3, 2)) -> np.ndarray:
+    """A fixed grid over the context ranges (an axis without width gets one point), shape (K, 3)."""
+    r = ranges.array
+    axes = [np.linspace(lo, hi, n) if hi > lo else np.array([lo]) for (lo, hi), n in zip(r, per_axis)]
+    return np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
+
+
+def contextual_evaluation(
+    policy, env_id: str, env_kwargs: dict | None, budget: int = 512, random_gaits: int = 256, seed: int = 0, grid=None
+) -> ContextualReport:
+    """Evaluate ``policy`` (SB3's ``predict``; it observes the context) on the held-out grid of ``env_id``."""
+    import gymnasium as gym
+
+    task = gym.make(env_id, **(env_kwargs or {})).unwrapped.task
+    contexts = context_grid(task.ranges) if grid is None else np.asarray(grid, dtype=float)
+    obs = contexts.astype(np.float32)
+    if obs.shape[1] != task.ranges.array.shape[0]:
+        raise ValueError("contexts must be rows [slope, friction_scale, mass_scale]")
+    actions, _ = policy.predict(obs, deterministic=True)
+    actions = np.asarray(actions, dtype=float).reshape(len(contexts), -1)
+    mine = task.evaluate(actions, contexts)
+    blind_gait = CMAESBaseline(env_id, env_kwargs, seed).learn(budget).best_action
+    blind = task.evaluate(np.tile(blind_gait, (len(contexts), 1)), contexts).reward
+    rng = np.random.default_rng(seed)
+    optimum, optimum_v, random_mean = (np.empty(len(contexts)) for _ in range(3))
+    for k, ctx in enumerate(contexts):
+        best = CMAESBaseline(env_id, env_kwargs, seed, context=ctx).learn(budget)
+        res = task.evaluate(best.best_action, ctx)
+        optimum[k], optimum_v[k] = res.reward[0], res.velocity[0] if res.valid[0] else np.nan
+        random_mean[k] = task.evaluate(rng.uniform(-1, 1, (random_gaits, task.dim)), ctx).reward.mean()
+    span = optimum - random_mean
+    score = np.where(span > 0, (mine.reward - random_mean) / np.where(span > 0, span, 1.0), 1.0)
+    differ = np.abs(mine.reward - blind) > 1e-9 * np.maximum(1.0, np.abs(blind))
+    return ContextualReport(
+        contexts,
+        mine.reward,
+        optimum,
+        blind,
+        random_mean,
+        np.where(mine.valid, mine.velocity, np.nan),
+        optimum_v,
+        score,
+        float(score.mean()),
+        float(score.min()),
+        bool(np.all(mine.reward[differ] >= blind[differ])),
+        int(budget),
+        int(random_gaits),
+    )
