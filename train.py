@@ -65,7 +65,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         opts = parse_args(argv)
         metrics = train(opts)
-    except (ValueError, FileExistsError, FileNotFoundError) as err:
+    except (ValueError, TypeError, FileExistsError, FileNotFoundError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
     print(summary(metrics))

@@ -14,25 +14,16 @@ from __future__ import annotations
 
 import argparse
 import os
-import time
 
 os.environ.setdefault("NUMBA_NUM_THREADS", "1")
 
 import numpy as np
+from timing import best_of  # benchmarks/timing.py (the script's folder is on sys.path)
 
 import crawler_env as ce
 from crawler_env.body_gaits import BodyGaitSpace
 
 ACTION = np.array([0.5, 0.6, 0.4, 0.2])
-
-
-def best_of(f, repeats: int) -> tuple[float, float]:
-    times = []
-    for _ in range(repeats):
-        t = time.process_time()
-        f()
-        times.append(time.process_time() - t)
-    return min(times), max(times)
 
 
 def main() -> None:

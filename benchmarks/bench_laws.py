@@ -11,11 +11,11 @@ from __future__ import annotations
 
 import argparse
 import os
-import time
 
 os.environ.setdefault("NUMBA_NUM_THREADS", "1")
 
 import numpy as np
+from timing import best_of  # benchmarks/timing.py (the script's folder is on sys.path)
 
 import crawler_env as ce
 
@@ -33,15 +33,6 @@ LAWS = {
     "stribeck (v_s = 0.02 m/s)": lambda: [ce.stribeck(0.5, 0.3, 0.02, c=0.01)] * 3,
     "stribeck steep (v_s = 2e-4 m/s)": lambda: [ce.stribeck(0.5, 0.1, 2e-4), ce.anisotropic_dry(0.2, 0.5), ce.dry(0.3)],
 }
-
-
-def best_of(f, repeats: int) -> tuple[float, float]:
-    times = []
-    for _ in range(repeats):
-        t = time.process_time()
-        f()
-        times.append(time.process_time() - t)
-    return min(times), max(times)
 
 
 def main() -> None:

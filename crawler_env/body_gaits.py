@@ -98,14 +98,7 @@ class BodyGaitSpace:
 
     def check_actions(self, actions: np.ndarray) -> np.ndarray:
         """Validate a batch of actions, shape (B, 4) or (4,); NaN or infinite entries raise; clipped."""
-        a = np.asarray(actions, dtype=float)
-        if a.ndim == 1:
-            a = a[None]
-        if a.ndim != 2 or a.shape[1] != self.dim:
-            raise ValueError(f"actions must have shape (4,) or (B, 4), got {np.shape(actions)}")
-        if not np.all(np.isfinite(a)):
-            raise ValueError("actions must be finite (got NaN or infinity)")
-        return np.clip(a, -1.0, 1.0)
+        return check.actions(actions, self.dim)
 
     def _wave(self, a: np.ndarray):
         amp, waves = self.max_amplitude * (a[0] + 1) / 2, self.max_waves * a[1]

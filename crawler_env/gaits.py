@@ -195,15 +195,8 @@ class DiscreteGaitSpace:
         return self.stroke / self.period
 
     def check_actions(self, actions: np.ndarray) -> np.ndarray:
-        """Validate a batch of actions, shape (B, d) or (d,); NaN or infinite entries raise."""
-        a = np.asarray(actions, dtype=float)
-        if a.ndim == 1:
-            a = a[None]
-        if a.ndim != 2 or a.shape[1] != self.dim:
-            raise ValueError(f"actions must have shape (d,) or (B, d) with d = {self.dim}, got {np.shape(actions)}")
-        if not np.all(np.isfinite(a)):
-            raise ValueError("actions must be finite (got NaN or infinity)")
-        return np.clip(a, -1.0, 1.0)
+        """Validate a batch of actions, shape (B, d) or (d,); NaN or infinite entries raise; clipped."""
+        return check.actions(actions, self.dim)
 
     def _signals(self, coeffs: np.ndarray, t: np.ndarray, with_mean: bool) -> np.ndarray:
         """Bounded signals |s| <= 1, coeffs (B, C, D) -> (B, len(t), C)."""

@@ -181,6 +181,9 @@ class PeriodResult:
     valid: bool
 
 
+_SETTINGS = ("reward_mode", "initial_velocity", "actuation_cost_weight", "failure_reward", "n_steps", "max_periods")
+
+
 class GaitTask:
     """A gait space in a randomised terrain, with its reward: the door from envs and agents to physics.
 
@@ -222,6 +225,23 @@ class GaitTask:
         self.failure_reward = check.finite("failure_reward", failure_reward)
         self.n_steps = check.count("n_steps", n_steps, 4, 1 << 20)
         self.tol = Tolerances(max_periods=check.count("max_periods", max_periods, 1, 1 << 20))
+
+    @classmethod
+    def with_ranges(
+        cls,
+        space: GaitSpace,
+        slope_range: tuple[float, float] = (0.0, 0.0),
+        friction_scale_range: tuple[float, float] = (1.0, 1.0),
+        mass_scale_range: tuple[float, float] = (1.0, 1.0),
+        **settings,
+    ) -> GaitTask:
+        """The task of ``space`` with its context ranges given as an env's keywords take them
+        (``slope_range``, ``friction_scale_range``, ``mass_scale_range``) and the other settings."""
+        unknown = sorted(set(settings) - set(_SETTINGS))
+        if unknown:
+            known = ["slope_range", "friction_scale_range", "mass_scale_range", *_SETTINGS]
+            raise TypeError(f"unknown keyword(s) {unknown}: besides the gait space's, the task takes {known}")
+        return cls(space, ContextRanges(slope_range, friction_scale_range, mass_scale_range), **settings)
 
     @property
     def dim(self) -> int:

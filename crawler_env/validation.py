@@ -107,3 +107,16 @@ def contexts(value: object, n: int) -> np.ndarray:
     if np.any(arr[:, 2] <= 0):
         raise ValueError("context mass scales must be positive")
     return arr
+
+
+def actions(value: object, dim: int) -> np.ndarray:
+    """A batch of actions, shape (B, dim) (one action (dim,) becomes a batch of one), finite, clipped
+    to the box ``[-1, 1]^dim``."""
+    a = np.asarray(value, dtype=float)
+    if a.ndim == 1:
+        a = a[None]
+    if a.ndim != 2 or a.shape[1] != dim:
+        raise ValueError(f"actions must have shape (d,) or (B, d) with d = {dim}, got {np.shape(value)}")
+    if not np.all(np.isfinite(a)):
+        raise ValueError("actions must be finite (got NaN or infinity)")
+    return np.clip(a, -1.0, 1.0)

@@ -100,3 +100,9 @@ def test_cma_baseline_runs_on_every_env_through_the_task(env_id):
     best = task.evaluate(b.best_action, task.ranges.nominal).reward[0]
     assert best == pytest.approx(b.best_reward, rel=1e-6, abs=1e-9)  # float32 action, same gait
     assert b.curve[-1][1] >= b.curve[0][1]
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_an_unknown_env_keyword_is_named_in_the_error(env_id):
+    with pytest.raises(TypeError, match="mu_fwd"):
+        gym.make(env_id, mu_fwd=0.3)

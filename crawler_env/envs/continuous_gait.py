@@ -2,9 +2,10 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 from ..body_gaits import BodyGaitSpace
-from ..models import DEFAULT_STEPS
-from ..tasks import ContextRanges, GaitTask
+from ..tasks import GaitTask
 from .gait_env import GaitEnv, GaitVectorEnv
 
 
@@ -18,19 +19,12 @@ def body_gait_task(
     max_waves: float = 2.0,
     grip_min: float = 0.1,
     cells: int = 24,
-    slope_range: tuple[float, float] = (0.0, 0.0),
-    friction_scale_range: tuple[float, float] = (1.0, 1.0),
-    mass_scale_range: tuple[float, float] = (1.0, 1.0),
-    reward_mode: str = "guaranteed",
-    initial_velocity: float = 0.0,
-    actuation_cost_weight: float = 0.0,
-    failure_reward: float = -1.0,
-    n_steps: int = DEFAULT_STEPS,
+    **task: Any,
 ) -> GaitTask:
-    """The task of ``ContinuousGait-v0`` from the env's keywords."""
+    """The task of ``ContinuousGait-v0`` from the env's keywords: the body gait space's, then the
+    task's (``GaitTask.with_ranges``: context ranges, reward settings, ``n_steps``)."""
     space = BodyGaitSpace(length, density, mu_forward, mu_backward, period, max_amplitude, max_waves, grip_min, cells)
-    ranges = ContextRanges(slope_range, friction_scale_range, mass_scale_range)
-    return GaitTask(space, ranges, reward_mode, initial_velocity, actuation_cost_weight, failure_reward, n_steps)
+    return GaitTask.with_ranges(space, **task)
 
 
 class ContinuousGaitEnv(GaitEnv):

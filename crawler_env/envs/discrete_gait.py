@@ -7,8 +7,7 @@ from typing import Any
 import numpy as np
 
 from ..gaits import DiscreteGaitSpace
-from ..models import DEFAULT_STEPS
-from ..tasks import ContextRanges, GaitTask
+from ..tasks import GaitTask
 from .gait_env import GaitEnv, GaitVectorEnv
 
 
@@ -25,21 +24,14 @@ def discrete_gait_task(
     grip_min: float = 0.1,
     waveform: str = "smooth",
     knots: int = 4,
-    slope_range: tuple[float, float] = (0.0, 0.0),
-    friction_scale_range: tuple[float, float] = (1.0, 1.0),
-    mass_scale_range: tuple[float, float] = (1.0, 1.0),
-    reward_mode: str = "guaranteed",
-    initial_velocity: float = 0.0,
-    actuation_cost_weight: float = 0.0,
-    failure_reward: float = -1.0,
-    n_steps: int = DEFAULT_STEPS,
+    **task: Any,
 ) -> GaitTask:
-    """The task of ``DiscreteGait-v0`` (and ``DiscreteControl-v0``) from the env's keywords."""
+    """The task of ``DiscreteGait-v0`` (and ``DiscreteControl-v0``) from the env's keywords: the gait
+    space's, then the task's (``GaitTask.with_ranges``: context ranges, reward settings, ``n_steps``)."""
     space = DiscreteGaitSpace(
         n_masses, mass, mu_forward, mu_backward, period, rest_length, stroke, harmonics, grip_harmonics, grip_min, waveform, knots
     )
-    ranges = ContextRanges(slope_range, friction_scale_range, mass_scale_range)
-    return GaitTask(space, ranges, reward_mode, initial_velocity, actuation_cost_weight, failure_reward, n_steps)
+    return GaitTask.with_ranges(space, **task)
 
 
 class DiscreteGaitEnv(GaitEnv):
