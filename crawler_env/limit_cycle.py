@@ -152,6 +152,11 @@ _EDGES = "edges searched"
 _UNFINISHED = "search did not finish within max_periods"
 _NO_ATTRACTOR = "no attractor: the friction cannot hold the load (cond:Dcoer fails)"
 
+STATUS_OK = K.STATUS_OK  # the gait's search finished (``message`` says how it was certified)
+STATUS_EVENTS = K.STATUS_EVENTS  # a step met more events than it has breakpoints (cannot happen exactly)
+STATUS_PERIODS = K.STATUS_PERIODS  # the search ran out of ``max_periods``
+STATUS_NO_ATTRACTOR = 3  # the friction cannot hold the load: nothing to search
+
 
 @dataclass(frozen=True)
 class LimitCycleBatch:
@@ -160,7 +165,9 @@ class LimitCycleBatch:
     The arrays are the fields of ``LimitCycle`` (``velocity_low``/``velocity_high`` are
     ``velocity_range``, ``v_minus``/``v_plus`` are ``bounds``); ``special`` holds the gaits
     whose result needs more than these arrays (several cycles of a non-monotone law, a
-    re-checked verdict, a cycle profile). Other items are built when indexed.
+    re-checked verdict, a cycle profile). Other items are built when indexed. As scipy's
+    ``OdeResult``, each gait has a ``status`` (``STATUS_OK``, ``STATUS_EVENTS``, ``STATUS_PERIODS``,
+    ``STATUS_NO_ATTRACTOR``) beside its ``message``.
     """
 
     alpha: np.ndarray
@@ -178,6 +185,7 @@ class LimitCycleBatch:
     n_steps: np.ndarray
     monotone: np.ndarray
     message: np.ndarray
+    status: np.ndarray
     special: dict[int, LimitCycle] = field(default_factory=dict)
 
     def __len__(self) -> int:
@@ -224,7 +232,7 @@ class LimitCycleBatch:
         }
         for name in ("unique", "converged", "monotone"):
             arrays[name] = np.zeros(0, dtype=bool)
-        for name in ("periods", "n_steps"):
+        for name in ("periods", "n_steps", "status"):
             arrays[name] = np.zeros(0, dtype=np.int64)
         return LimitCycleBatch(**arrays)
 
@@ -258,6 +266,7 @@ def _store(r: dict, g: int, item: LimitCycle) -> None:
     r["converged"][g], r["n_steps"][g], r["monotone"][g] = item.converged, item.n_steps, item.monotone
     r["v_minus"][g], r["v_plus"][g] = item.bounds
     r["message"][g] = item.message
+    r["status"][g] = STATUS_OK if item.converged else STATUS_PERIODS
     r["special"][g] = item
 
 
@@ -310,6 +319,7 @@ def limit_cycles(
         n_steps=np.full(G, sampled.n_steps, dtype=np.int64),
         monotone=sampled.monotone.copy(),
         message=np.full(G, _NO_ATTRACTOR, dtype=object),
+        status=np.full(G, STATUS_NO_ATTRACTOR, dtype=np.int64),
         special={},
     )
     valid = np.isfinite(lo) & np.isfinite(hi)
@@ -412,6 +422,7 @@ def _monotone(
     r["derivative"][idx], r["residual"][idx], r["periods"][idx] = da, res, used
     r["converged"][idx], r["n_steps"][idx] = ok, n_steps
     r["message"][idx] = np.where(ok, messages, _UNFINISHED)
+    r["status"][idx] = np.where(ok | (st != K.STATUS_OK), st, STATUS_PERIODS)
     if from_rest:
         for j in np.flatnonzero(ok & ~r["unique"][idx]):
             g = int(idx[j])

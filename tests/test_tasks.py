@@ -106,3 +106,12 @@ def test_cma_baseline_runs_on_every_env_through_the_task(env_id):
 def test_an_unknown_env_keyword_is_named_in_the_error(env_id):
     with pytest.raises(TypeError, match="mu_fwd"):
         gym.make(env_id, mu_fwd=0.3)
+
+
+def test_each_gait_of_a_batch_has_a_status_beside_its_message():
+    from crawler_env.limit_cycle import STATUS_NO_ATTRACTOR, STATUS_OK
+
+    task = GaitTask(DiscreteGaitSpace(), n_steps=64)
+    res = task.solve(np.zeros((3, task.dim)), np.array([[0.0, 1.0, 1.0], [1.2, 0.05, 1.0], [0.05, 1.0, 1.0]]))
+    assert res.status.tolist() == [STATUS_OK, STATUS_NO_ATTRACTOR, STATUS_OK]
+    assert "no attractor" in res.message[1] and res.converged.tolist() == [True, False, True]
