@@ -96,6 +96,18 @@ class BodyGaitSpace:
         """``max_amplitude * length / period`` (m/s): the scale of body velocities."""
         return self.max_amplitude * self.length / self.period
 
+    @property
+    def max_shape_speed(self) -> float:
+        """A bound on the speed of any body point relative to the barycentre (m/s): two points move
+        apart at most at ``int |phi_t| dxi <= L A 2 pi / T``, and the barycentre's speed is an average
+        of the points'."""
+        return self.length * self.max_amplitude * 2 * np.pi / self.period
+
+    @property
+    def max_actuation_cost(self) -> float:
+        """A bound on ``actuation_cost``: ``|phi_t| T / max_amplitude <= 2 pi``."""
+        return (2 * np.pi) ** 2
+
     def check_actions(self, actions: np.ndarray) -> np.ndarray:
         """Validate a batch of actions, shape (B, 4) or (4,); NaN or infinite entries raise; clipped."""
         return check.actions(actions, self.dim)

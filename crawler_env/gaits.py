@@ -194,6 +194,24 @@ class DiscreteGaitSpace:
         """``stroke / period`` (m/s): the scale of gait velocities, used to normalise rewards."""
         return self.stroke / self.period
 
+    @property
+    def max_shape_speed(self) -> float:
+        """A bound on ``max |w|`` over every gait of the space (m/s): a link rate is at most
+        ``stroke`` times the largest rate of a bounded signal (Bernstein: ``2 pi H / T`` for a series of
+        ``H`` harmonics; ``2 K / T`` through ``K`` knots in ``[-1, 1]``), and mass i's position relative
+        to the barycentre of equal masses is ``sum_j c_ij l_j`` with ``c_ij = [j < i] - (n - 1 - j) / n``."""
+        rate = 2 * np.pi * self.harmonics / self.period if self.waveform == "smooth" else 2 * self.knots / self.period
+        i, j = np.meshgrid(np.arange(self.n_masses), np.arange(self.n_links), indexing="ij")
+        c = (j < i) - (self.n_masses - 1 - j) / self.n_masses
+        return float(np.abs(c).sum(axis=1).max()) * self.stroke * rate
+
+    @property
+    def max_actuation_cost(self) -> float:
+        """A bound on ``actuation_cost`` over every gait: each link's normalised rate squared, at most
+        ``(2 pi H)^2`` (or ``(2 K)^2``), summed over the links."""
+        rate = 2 * np.pi * self.harmonics if self.waveform == "smooth" else 2 * self.knots
+        return self.n_links * rate**2
+
     def check_actions(self, actions: np.ndarray) -> np.ndarray:
         """Validate a batch of actions, shape (B, d) or (d,); NaN or infinite entries raise; clipped."""
         return check.actions(actions, self.dim)

@@ -49,6 +49,17 @@ class GaitSpace(Protocol):
         """Scale of the gait velocities (m/s), used to normalise rewards."""
         ...
 
+    @property
+    def max_shape_speed(self) -> float:
+        """A bound on the slip offsets' speed ``max |w|`` over every gait (m/s): no limit cycle of a
+        crawler with dry friction is faster on average, which places the default failure reward."""
+        ...
+
+    @property
+    def max_actuation_cost(self) -> float:
+        """A bound on ``actuation_cost`` over every gait."""
+        ...
+
     def check_actions(self, actions: np.ndarray) -> np.ndarray:
         """Actions (B, dim) or (dim,) validated (finite) and clipped to the box: (B, dim)."""
         ...
@@ -195,7 +206,11 @@ class GaitTask:
             ``initial_velocity``).
         initial_velocity: m/s, for ``"from_state"``.
         actuation_cost_weight: weight of the actuation cost in the reward (>= 0).
-        failure_reward: reward of a gait without attractor or whose search did not finish.
+        failure_reward: reward of a gait without attractor or whose search did not finish. None
+            (the default): ``-(1 + max_shape_speed / velocity_unit + actuation_cost_weight *
+            max_actuation_cost)``, below the reward of every valid gait in every context (a cycle's
+            average velocity never exceeds the shape's speed, ``|v| <= max |w|``), so no optimiser is
+            pushed towards gaits without attractor.
         n_steps: solver steps per period.
         max_periods: bound of each gait's search (Poincare-map evaluations).
     """
@@ -207,7 +222,7 @@ class GaitTask:
         reward_mode: str = "guaranteed",
         initial_velocity: float = 0.0,
         actuation_cost_weight: float = 0.0,
-        failure_reward: float = -1.0,
+        failure_reward: float | None = None,
         n_steps: int = DEFAULT_STEPS,
         max_periods: int = 400,
     ) -> None:
@@ -222,6 +237,8 @@ class GaitTask:
         self.cost_weight = check.finite("actuation_cost_weight", actuation_cost_weight)
         if self.cost_weight < 0:
             raise ValueError("actuation_cost_weight must be non-negative")
+        if failure_reward is None:  # below every valid reward: forward >= -max|w| / unit, cost <= its bound
+            failure_reward = -(1.0 + space.max_shape_speed / space.velocity_unit + self.cost_weight * space.max_actuation_cost)
         self.failure_reward = check.finite("failure_reward", failure_reward)
         self.n_steps = check.count("n_steps", n_steps, 4, 1 << 20)
         self.tol = Tolerances(max_periods=check.count("max_periods", max_periods, 1, 1 << 20))

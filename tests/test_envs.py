@@ -104,7 +104,7 @@ def test_gait_without_attractor_gets_finite_penalty():
     env.reset(seed=0)
     action = np.concatenate([np.zeros(8), np.tile([-1.0, 0.0, 0.0], 3)])  # every foot lifted, uphill
     _, r, term, _, info = env.step(action)
-    assert term and r == -1.0 and not info["valid"]
+    assert term and r == env.unwrapped.task.failure_reward < -1.0 and not info["valid"]
 
 
 def test_control_env_reward_converges_to_asymptotic_velocity():

@@ -115,3 +115,27 @@ def test_each_gait_of_a_batch_has_a_status_beside_its_message():
     res = task.solve(np.zeros((3, task.dim)), np.array([[0.0, 1.0, 1.0], [1.2, 0.05, 1.0], [0.05, 1.0, 1.0]]))
     assert res.status.tolist() == [STATUS_OK, STATUS_NO_ATTRACTOR, STATUS_OK]
     assert "no attractor" in res.message[1] and res.converged.tolist() == [True, False, True]
+
+
+@pytest.mark.parametrize(
+    "env_id,contexts",
+    [
+        ("crawler_env/DiscreteGait-v0", ([0.3, 1.0, 1.0], [0.25, 0.7, 1.3], [-0.3, 1.2, 0.8])),
+        ("crawler_env/ContinuousGait-v0", ([0.2, 1.3, 1.0], [0.15, 1.0, 1.2], [-0.2, 1.3, 0.8])),
+    ],
+)
+def test_the_default_failure_reward_ranks_below_every_valid_gait_even_on_steep_slopes(env_id, contexts):
+    # on steep slopes valid gaits slide backwards (rewards far below -1); the default failure reward
+    # sits below the shape-speed bound |v| <= max|w| that every valid cycle obeys
+    task = gym.make(env_id, n_steps=64).unwrapped.task
+    actions = np.random.default_rng(4).uniform(-1, 1, (48, task.dim))
+    rewards = []
+    for ctx in contexts:
+        res = task.evaluate(actions, ctx)
+        assert np.all(np.abs(res.velocity[res.valid]) <= task.space.max_shape_speed)
+        rewards.append(res.reward[res.valid])
+    valid = np.concatenate(rewards)
+    assert valid.size
+    if env_id.endswith("DiscreteGait-v0"):
+        assert valid.min() < -1.0  # the old fixed -1 ranked above these
+    assert task.failure_reward < valid.min()

@@ -74,7 +74,7 @@ class ContinuousGaitEnv(GaitEnv):
     | `slope_range`, `friction_scale_range`, `mass_scale_range` | (float, float) | fixed | context randomisation |
     | `reward_mode`, `initial_velocity` | str, float | "guaranteed", 0.0 | as for `DiscreteGait-v0` |
     | `actuation_cost_weight` | float | 0.0 | weight of the actuation cost |
-    | `failure_reward` | float | -1.0 | reward of a gait without a cycle |
+    | `failure_reward` | float | None | reward of a gait without a cycle; None: below every valid gait's (see `GaitTask`) |
     | `n_steps` | int | 256 | solver steps per period |
     | `render_mode` | str | None | "rgb_array" |
 

@@ -88,7 +88,7 @@ class DiscreteGaitEnv(GaitEnv):
     | `reward_mode` | str | "guaranteed" | or "from_state" |
     | `initial_velocity` | float | 0.0 | m/s, for "from_state" |
     | `actuation_cost_weight` | float | 0.0 | weight of the actuation cost |
-    | `failure_reward` | float | -1.0 | reward of a gait without a cycle |
+    | `failure_reward` | float | None | reward of a gait without a cycle; None: below every valid gait's (see `GaitTask`) |
     | `n_steps` | int | 256 | solver steps per period |
     | `render_mode` | str | None | "rgb_array" or "human" |
 
