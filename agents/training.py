@@ -59,7 +59,7 @@ class TrainOptions:
             raise ValueError("timesteps, n_envs, eval_freq and checkpoint_freq must be positive")
 
 
-RUN_FILES = frozenset({"model.zip", "metrics.json", "gait.json", "report.png", "curve.json", "checkpoints"})
+RUN_FILES = frozenset({"model.zip", "model.npy", "metrics.json", "gait.json", "report.png", "curve.json", "checkpoints"})
 """What a run of train.py writes into its folder: the only entries ``--force`` may delete."""
 
 
