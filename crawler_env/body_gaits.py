@@ -20,8 +20,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import validation as check
-from .models import DEFAULT_STEPS, GRAVITY, ContinuousCrawler
-from .sampled import SampledCrawler, stack_sampled
+from .models import DEFAULT_STEPS, GRAVITY, ContinuousCrawler, sample_bodies
+from .sampled import SampledCrawler
 
 __all__ = ["BodyGaitSpace", "DecodedBody"]
 
@@ -150,16 +150,29 @@ class BodyGaitSpace:
         )
 
     def sample(self, actions: np.ndarray, context: np.ndarray | None = None, n_steps: int = DEFAULT_STEPS) -> SampledCrawler:
-        """The batch of bodies of these actions as solver arrays (no attractor check: the solver reports
-        a body without one per gait).
+        """The batch of bodies of these actions as solver arrays, all at once through the models' own
+        body sampler (``models.sample_bodies``, as ``ContinuousCrawler.sample``); no crawler is built or
+        re-checked, and a body without attractor is reported by the solver per gait.
 
         Args:
             actions: shape (B, 4) or (4,).
             context: per gait ``[slope, friction_scale, mass_scale]``, shape (B, 3) or (3,).
         """
         a = self.check_actions(actions)
-        ctx = check.contexts(np.array([0.0, 1.0, 1.0]) if context is None else context, a.shape[0])
-        return stack_sampled([self.crawler(x, c, check_attractor=False).sample(n_steps) for x, c in zip(a, ctx)])
+        B = a.shape[0]
+        ctx = check.contexts(np.array([0.0, 1.0, 1.0]) if context is None else context, B)
+        slope, fscale, mscale = ctx[:, 0], ctx[:, 1], ctx[:, 2]
+        n = check.count("n_steps", n_steps, 4, 1 << 20)
+        body = self.decode(a, n)
+        dxi = np.full(self.cells, self.length / self.cells)
+        rho = self.density * mscale
+        weight = (rho * GRAVITY * fscale)[:, None, None]
+        mu_p = self.mu_forward * weight * body.grips
+        mu_m = self.mu_backward * weight * body.grips
+        zero = np.zeros_like(mu_p)
+        load = np.repeat((-(rho * self.length) * GRAVITY * np.sin(slope))[:, None], n, axis=1)
+        cell_mass = rho[:, None] * dxi[None]
+        return sample_bodies(np.full(B, self.period), body.t, dxi, cell_mass, body.stretch, mu_p, mu_m, zero, zero, load)
 
     def decode(self, actions: np.ndarray, n_steps: int = DEFAULT_STEPS) -> DecodedBody:
         """Stretch and grip of each action on the solver grid and the cell midpoints."""
@@ -167,9 +180,15 @@ class BodyGaitSpace:
         t = np.linspace(0.0, self.period, n_steps + 1)
         tm = 0.5 * (t[1:] + t[:-1])
         xi = (np.arange(self.cells) + 0.5) * self.length / self.cells
-        fields = [self._wave(x) for x in a]
-        stretch = np.stack([f[0](t[:, None], xi[None]) for f in fields])
-        grips = np.stack([f[1](tm[:, None], xi[None]) for f in fields])
+        amp, waves = self.max_amplitude * (a[:, 0] + 1) / 2, self.max_waves * a[:, 1]
+        depth, phase = (a[:, 2] + 1) / 2, np.pi * a[:, 3]
+
+        def theta(tt):  # (B, len(tt), C): the wave's phase, as in ``_wave``
+            return 2 * np.pi * (tt[None, :, None] / self.period - waves[:, None, None] * xi[None, None, :] / self.length)
+
+        stretch = 1 + amp[:, None, None] * np.sin(theta(t))
+        g = self.grip_min
+        grips = g + (1 - g) * 0.5 * (1 + depth[:, None, None] * np.sin(theta(tm) + phase[:, None, None]))
         return DecodedBody(t, xi, stretch, grips)
 
     def actuation_cost(self, actions: np.ndarray, n_steps: int = DEFAULT_STEPS) -> np.ndarray:

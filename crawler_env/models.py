@@ -378,37 +378,70 @@ class ContinuousCrawler:
     def node_positions(self, t: np.ndarray) -> np.ndarray:
         """Cell-edge positions relative to the barycentre, m, shape (len(t), cells + 1)."""
         t = np.asarray(t, dtype=float)[:, None]
-        dxi = np.diff(self._edges)[None, :]
         phi = self._field("stretch", self.stretch, t)
-        x = np.concatenate([np.zeros((t.shape[0], 1)), np.cumsum(phi * dxi, axis=1)], axis=1)
-        cm = self._cell_density()[None, :] * dxi
-        xbar = (cm * 0.5 * (x[:, 1:] + x[:, :-1])).sum(axis=1) / cm.sum()
-        return x - xbar[:, None]
+        return body_node_positions(phi[None], (self._cell_density() * np.diff(self._edges))[None], np.diff(self._edges))[0]
 
     def sample(self, n_steps: int = DEFAULT_STEPS) -> SampledCrawler:
         """Ramp cells carry the dry friction; viscous friction acts at cell midpoints."""
         t = _grid(self.period, n_steps)
         tm = 0.5 * (t[1:] + t[:-1])
-        z = self.node_positions(t)
-        dxi = np.diff(self._edges)[None, :]
-        cols = {n: self._field(n, getattr(self, n), tm[:, None]) * dxi for n in ("mu_plus", "mu_minus", "c_plus", "c_minus")}
-        zmid = 0.5 * (z[:, 1:] + z[:, :-1])
-        if not (cols["c_plus"].any() or cols["c_minus"].any()):
-            # without viscous friction the midpoint contacts do nothing: leave them out (the table
-            # and the step cost are then the ramps' alone)
-            zmid = zmid[:, :0]
-            cols = {n: c[:, :0] if n[0] == "c" else c for n, c in cols.items()}
-        zero = np.zeros_like(cols["c_plus"])
-        return build_sampled(
-            np.array([self.period]),
-            np.array([self.total_mass]),
-            self.total_load(tm)[None],
-            zmid[None],
-            zero[None],
-            zero[None],
-            cols["c_plus"][None],
-            cols["c_minus"][None],
-            ramp_z=(z[None, :, :-1], z[None, :, 1:]),
-            ramp_mu=(cols["mu_plus"][None], cols["mu_minus"][None]),
-            z_tracked=z[None],
-        )
+        dxi = np.diff(self._edges)
+        phi = self._field("stretch", self.stretch, t[:, None])
+        cols = [self._field(n, getattr(self, n), tm[:, None])[None] for n in ("mu_plus", "mu_minus", "c_plus", "c_minus")]
+        cell_mass = (self._cell_density() * dxi)[None]
+        return sample_bodies(np.array([self.period]), t, dxi, cell_mass, phi[None], *cols, self.total_load(tm)[None])
+
+
+def body_node_positions(phi: np.ndarray, cell_mass: np.ndarray, dxi: np.ndarray) -> np.ndarray:
+    """Cell-edge positions relative to the barycentre of bodies with stretch ``phi`` (B, K, C) on cells
+    of reference widths ``dxi`` (C,) and masses ``cell_mass`` (B, C): shape (B, K, C + 1), m."""
+    B, K, _ = phi.shape
+    x = np.concatenate([np.zeros((B, K, 1)), np.cumsum(phi * dxi, axis=2)], axis=2)
+    xbar = (cell_mass[:, None, :] * 0.5 * (x[:, :, 1:] + x[:, :, :-1])).sum(axis=2) / cell_mass.sum(axis=1)[:, None]
+    return x - xbar[:, :, None]
+
+
+def sample_bodies(
+    period: np.ndarray,
+    t: np.ndarray,
+    dxi: np.ndarray,
+    cell_mass: np.ndarray,
+    phi: np.ndarray,
+    mu_plus: np.ndarray,
+    mu_minus: np.ndarray,
+    c_plus: np.ndarray,
+    c_minus: np.ndarray,
+    load: np.ndarray,
+) -> SampledCrawler:
+    """The sampled batch of B continuous bodies: the one path ``ContinuousCrawler.sample`` and the body
+    gait space share. Ramp cells carry the dry friction, viscous friction acts at cell midpoints.
+
+    Args:
+        period: (B,), s. t: step ends (N + 1,), s, equally spaced (bodies have no kinks on the grid).
+        dxi: reference cell widths (C,), m.
+        cell_mass: (B, C), kg. phi: stretch at ``t``, (B, N + 1, C).
+        mu_plus, mu_minus, c_plus, c_minus: friction per unit length at mid-step, (B, N, C).
+        load: total load at mid-step (gravity included), (B, N), N.
+    """
+    z = body_node_positions(phi, cell_mass, dxi)
+    cols = [c * dxi for c in (mu_plus, mu_minus, c_plus, c_minus)]
+    zmid = 0.5 * (z[:, :, 1:] + z[:, :, :-1])
+    if not (cols[2].any() or cols[3].any()):
+        # without viscous friction the midpoint contacts do nothing: leave them out (the table and the
+        # step cost are then the ramps' alone)
+        zmid = zmid[:, :, :0]
+        cols[2], cols[3] = cols[2][:, :, :0], cols[3][:, :, :0]
+    zero = np.zeros_like(cols[2])
+    return build_sampled(
+        period,
+        cell_mass.sum(axis=1),
+        load,
+        zmid,
+        zero,
+        zero,
+        cols[2],
+        cols[3],
+        ramp_z=(z[:, :, :-1], z[:, :, 1:]),
+        ramp_mu=(cols[0], cols[1]),
+        z_tracked=z,
+    )

@@ -139,3 +139,18 @@ def test_the_default_failure_reward_ranks_below_every_valid_gait_even_on_steep_s
     if env_id.endswith("DiscreteGait-v0"):
         assert valid.min() < -1.0  # the old fixed -1 ranked above these
     assert task.failure_reward < valid.min()
+
+
+def test_body_space_samples_a_batch_as_each_gaits_checked_crawler_samples():
+    # one sampling path: the space's batch goes through models.sample_bodies, as ContinuousCrawler.sample
+    space = BodyGaitSpace(cells=14, length=0.2, density=2.0, grip_min=0.3)
+    rng = np.random.default_rng(8)
+    actions = rng.uniform(-1, 1, (4, 4))
+    ctx = np.column_stack([rng.uniform(-0.1, 0.1, 4), rng.uniform(0.7, 1.3, 4), rng.uniform(0.8, 1.2, 4)])
+    batch = space.sample(actions, ctx, 96)
+    for g in range(4):
+        one = space.crawler(actions[g], ctx[g]).sample(96)
+        for name in ("ramp_wa", "ramp_wb", "ramp_mu_plus", "ramp_mu_minus", "load", "mass", "z", "h", "w"):
+            np.testing.assert_allclose(getattr(batch, name)[g], getattr(one, name)[0], rtol=1e-11, atol=1e-13, err_msg=name)
+        expected = crawler_env.limit_cycle(one).average_velocity
+        assert crawler_env.limit_cycles(batch.select([g]))[0].average_velocity == pytest.approx(expected, rel=1e-9)
