@@ -154,3 +154,10 @@ def test_body_space_samples_a_batch_as_each_gaits_checked_crawler_samples():
             np.testing.assert_allclose(getattr(batch, name)[g], getattr(one, name)[0], rtol=1e-11, atol=1e-13, err_msg=name)
         expected = crawler_env.limit_cycle(one).average_velocity
         assert crawler_env.limit_cycles(batch.select([g]))[0].average_velocity == pytest.approx(expected, rel=1e-9)
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_the_module_prefixed_id_form_makes_the_env(env_id):
+    # "crawler_env:<id>" imports the package first: how remote workers (RLlib's) find the ids
+    env = gym.make(f"crawler_env:{env_id}")
+    assert isinstance(env.unwrapped.task, GaitTask)
