@@ -78,12 +78,10 @@ class BodyGaitSpace:
             object.__setattr__(self, name, check.positive(name, getattr(self, name)))
         object.__setattr__(self, "period", check.period(self.period))
         for name in ("mu_forward", "mu_backward"):
-            if check.finite(name, getattr(self, name)) < 0:
-                raise ValueError(f"{name} must be non-negative, got {getattr(self, name)!r}")
+            object.__setattr__(self, name, check.non_negative(name, getattr(self, name)))
         if not 0 < check.finite("max_amplitude", self.max_amplitude) < 1:
             raise ValueError("max_amplitude must lie in (0, 1) so that the stretch stays positive")
-        if not 0 <= check.finite("grip_min", self.grip_min) <= 1:
-            raise ValueError("grip_min must lie in [0, 1]")
+        object.__setattr__(self, "grip_min", check.unit_interval("grip_min", self.grip_min))
         object.__setattr__(self, "cells", check.count("cells", self.cells, 1, 1 << 16))
 
     @property

@@ -155,22 +155,25 @@ class DiscreteGaitSpace:
     knots: int = 4
 
     def __post_init__(self) -> None:
-        if self.n_masses < 2:
-            raise ValueError("a crawler needs at least two masses")
-        for name in ("mass", "period", "rest_length", "stroke"):
-            v = getattr(self, name)
-            if not np.isfinite(v) or v <= 0:
-                raise ValueError(f"{name} must be positive and finite, got {v!r}")
+        # every parameter through the validation module, stored as the checked value
+        checked = {
+            "n_masses": check.count("n_masses", self.n_masses, 2, 10_000),
+            "mass": check.positive("mass", self.mass),
+            "period": check.period(self.period),
+            "rest_length": check.positive("rest_length", self.rest_length),
+            "stroke": check.positive("stroke", self.stroke),
+            "mu_forward": check.non_negative("mu_forward", self.mu_forward),
+            "mu_backward": check.non_negative("mu_backward", self.mu_backward),
+            "harmonics": check.count("harmonics", self.harmonics, 1, 64),
+            "grip_harmonics": check.count("grip_harmonics", self.grip_harmonics, 0, 64),
+            "grip_min": check.unit_interval("grip_min", self.grip_min),
+            "waveform": check.choice("waveform", self.waveform, ("smooth", "piecewise_linear")),
+            "knots": check.count("knots", self.knots, 2, 4096),
+        }
+        for name, value in checked.items():
+            object.__setattr__(self, name, value)
         if not self.stroke < self.rest_length:
             raise ValueError("stroke must be below rest_length so that links stay positive")
-        if not (0 <= self.mu_forward and 0 <= self.mu_backward and np.isfinite(self.mu_forward + self.mu_backward)):
-            raise ValueError("friction coefficients must be finite and non-negative")
-        if not 0 <= self.grip_min <= 1:
-            raise ValueError(f"grip_min must lie in [0, 1], got {self.grip_min!r}")
-        if self.waveform not in ("smooth", "piecewise_linear"):
-            raise ValueError(f"waveform must be 'smooth' or 'piecewise_linear', got {self.waveform!r}")
-        if self.harmonics < 1 or self.grip_harmonics < 0 or self.knots < 2:
-            raise ValueError("harmonics >= 1, grip_harmonics >= 0 and knots >= 2 are required")
 
     @property
     def n_links(self) -> int:

@@ -228,15 +228,11 @@ class GaitTask:
     ) -> None:
         if not isinstance(space, GaitSpace):
             raise TypeError(f"space must follow the GaitSpace protocol, got {type(space).__name__}")
-        if reward_mode not in REWARD_MODES:
-            raise ValueError(f"reward_mode must be one of {REWARD_MODES}, got {reward_mode!r}")
         self.space = space
         self.ranges = ranges or ContextRanges()
-        self.reward_mode = reward_mode
+        self.reward_mode = check.choice("reward_mode", reward_mode, REWARD_MODES)
         self.initial_velocity = check.finite("initial_velocity", initial_velocity)
-        self.cost_weight = check.finite("actuation_cost_weight", actuation_cost_weight)
-        if self.cost_weight < 0:
-            raise ValueError("actuation_cost_weight must be non-negative")
+        self.cost_weight = check.non_negative("actuation_cost_weight", actuation_cost_weight)
         if failure_reward is None:  # below every valid reward: forward >= -max|w| / unit, cost <= its bound
             failure_reward = -(1.0 + space.max_shape_speed / space.velocity_unit + self.cost_weight * space.max_actuation_cost)
         self.failure_reward = check.finite("failure_reward", failure_reward)

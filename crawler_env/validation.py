@@ -67,6 +67,29 @@ def period(value: object, name: str = "period") -> float:
     return out
 
 
+def non_negative(name: str, value: object) -> float:
+    """A finite number >= 0."""
+    out = finite(name, value)
+    if out < 0:
+        raise ValueError(f"{name} must be non-negative, got {_short(value)}")
+    return out
+
+
+def unit_interval(name: str, value: object) -> float:
+    """A finite number in [0, 1]."""
+    out = finite(name, value)
+    if not 0 <= out <= 1:
+        raise ValueError(f"{name} must lie in [0, 1], got {_short(value)}")
+    return out
+
+
+def choice(name: str, value: object, options: tuple[str, ...]) -> str:
+    """One of ``options``."""
+    if value not in options:
+        raise ValueError(f"{name} must be one of {options}, got {_short(value)}")
+    return str(value)
+
+
 def count(name: str, value: object, low: int = 1, high: int = 10**7) -> int:
     """An integer in ``[low, high]`` (floats that are whole numbers are accepted)."""
     if isinstance(value, bool):

@@ -161,3 +161,21 @@ def test_the_module_prefixed_id_form_makes_the_env(env_id):
     # "crawler_env:<id>" imports the package first: how remote workers (RLlib's) find the ids
     env = gym.make(f"crawler_env:{env_id}")
     assert isinstance(env.unwrapped.task, GaitTask)
+
+
+@pytest.mark.parametrize(
+    "kwargs,match",
+    [
+        ({"harmonics": 0}, "harmonics"),
+        ({"grip_min": 1.5}, "grip_min"),
+        ({"waveform": "square"}, "waveform"),
+        ({"mu_forward": float("nan")}, "mu_forward"),
+        ({"n_masses": 2.5}, "n_masses"),
+        ({"stroke": 0.05}, "stroke"),
+    ],
+)
+def test_gait_space_parameters_go_through_the_validation_module(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        DiscreteGaitSpace(**kwargs)
+    with pytest.raises((ValueError, TypeError), match=match):
+        gym.make("crawler_env/DiscreteGait-v0", **kwargs)

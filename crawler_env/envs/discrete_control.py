@@ -8,6 +8,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from .. import validation as check
 from .discrete_gait import discrete_gait_task
 
 
@@ -60,9 +61,10 @@ class DiscreteControlEnv(gym.Env):
     def __init__(self, render_mode: str | None = None, initial_velocity_range: tuple[float, float] = (-1.0, 1.0), **kwargs: Any):
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']}, got {render_mode!r}")
-        lo, hi = (float(x) for x in initial_velocity_range)
-        if not (np.isfinite(lo) and np.isfinite(hi) and lo <= hi):
-            raise ValueError("initial_velocity_range must be a finite (low, high) pair")
+        pair = check.finite_array("initial_velocity_range", initial_velocity_range)
+        if pair.shape != (2,) or pair[0] > pair[1]:
+            raise ValueError(f"initial_velocity_range must be a (low, high) pair, low <= high; got {initial_velocity_range!r}")
+        lo, hi = float(pair[0]), float(pair[1])
         self.v_range = (lo, hi)
         self.task = discrete_gait_task(**kwargs)
         self.action_space = spaces.Box(-1.0, 1.0, (self.task.dim,), np.float32)
