@@ -97,13 +97,14 @@ TABLE = """Columns of a table row (step k), for P point contacts and R ramp cell
             + _NRAMP  m_k, the number of ramp breakpoints
             + _NEVENT the number of contacts with a breakpoint at zero slip, listed after the globals
             + _A0, _BETA0, _B0  the other contacts' (isotropic viscous) force over M: A0 + BETA0 t - B0 v
+            + _PLAIN  1.0 on every row when the gait is a plain chain (no ramps, nothing folded on any step)
     [9P + 6R + 2 + _GLOBAL, + P)  the contacts with a breakpoint at zero slip (the only ones with events)
 """
 
 _CW = 9  # columns per contact
 _W0, _SIG, _W1, _REP, _MP, _MM, _CP, _CM, _BP = range(_CW)
-_LOAD, _GMAX, _H, _KINK, _ATOL, _VTOL, _NRAMP, _NEVENT, _A0, _BETA0, _B0 = range(11)
-_GLOBAL = 11  # columns after the contacts and ramps
+_LOAD, _GMAX, _H, _KINK, _ATOL, _VTOL, _NRAMP, _NEVENT, _A0, _BETA0, _B0, _PLAIN = range(12)
+_GLOBAL = 12  # columns after the contacts and ramps
 
 ROUNDOFF = 1e-12
 """Relative size of the round-off the stick and tie tests absorb (of the gait's velocity and force scales)."""
@@ -464,6 +465,7 @@ def fill_tables(g, raw, D, sps):
     wm = w[g]
     hg = hs[g]
     stri = False
+    plain = R == 0
     inv_f = 0.0
     scratch = _ramp_scratch(R)
     for k in range(N):
@@ -519,6 +521,9 @@ def fill_tables(g, raw, D, sps):
         D[k, _col(P, R, _KINK)] = 1.0 if kink[g, k] else 0.0
         D[k, _col(P, R, _ATOL)] = ROUNDOFF * (gmax * inv + visc * inv * 2.0 * peak + slope_max)
         D[k, _col(P, R, _VTOL)] = vtol
+        plain = plain and D[k, _col(P, R, _B0)] == 0.0
+    for k in range(N):  # a gait-level flag, decided once here rather than in every evaluation
+        D[k, _col(P, R, _PLAIN)] = 1.0 if plain else 0.0
     return stri
 
 
@@ -1141,10 +1146,7 @@ def _run(v, periods, D, stri, sps, psu, psv, psn, rec, mode):
         S = (stri, sps, psu, psv, psn, np.zeros(P, dtype=np.int64), np.full(P, -1, dtype=np.int64))
     else:  # never read (the dry _step gets None): no allocation for an evaluation that may last a few steps
         S = (stri, sps, psu, psv, psn, psn, psn)
-    # a plain chain (no ramps, no folded viscous contacts) runs the lean compiled path
-    plain = R == 0
-    for k in range(n):
-        plain = plain and D[k, _col(P, R, _B0)] == 0.0
+    plain = D[0, _col(P, R, _PLAIN)] != 0.0  # a plain chain runs the lean compiled path
     x = 0.0
     d = 1.0
     for q in range(periods):

@@ -111,8 +111,10 @@ class BodyGaitSpace:
         return check.actions(actions, self.dim)
 
     def _wave(self, a: np.ndarray):
-        amp, waves = self.max_amplitude * (a[0] + 1) / 2, self.max_waves * a[1]
-        depth, phase = (a[2] + 1) / 2, np.pi * a[3]
+        """Stretch and grip of actions ``a`` (..., 4) as functions of ``(t, xi)``; the parameters broadcast
+        against t and xi, so one action gives the crawler's fields and a batch (B, 1, 1, 4) the decoded ones."""
+        amp, waves = self.max_amplitude * (a[..., 0] + 1) / 2, self.max_waves * a[..., 1]
+        depth, phase = (a[..., 2] + 1) / 2, np.pi * a[..., 3]
         T, L, gmin = self.period, self.length, self.grip_min
 
         def theta(t, xi):
@@ -178,16 +180,8 @@ class BodyGaitSpace:
         t = np.linspace(0.0, self.period, n_steps + 1)
         tm = 0.5 * (t[1:] + t[:-1])
         xi = (np.arange(self.cells) + 0.5) * self.length / self.cells
-        amp, waves = self.max_amplitude * (a[:, 0] + 1) / 2, self.max_waves * a[:, 1]
-        depth, phase = (a[:, 2] + 1) / 2, np.pi * a[:, 3]
-
-        def theta(tt):  # (B, len(tt), C): the wave's phase, as in ``_wave``
-            return 2 * np.pi * (tt[None, :, None] / self.period - waves[:, None, None] * xi[None, None, :] / self.length)
-
-        stretch = 1 + amp[:, None, None] * np.sin(theta(t))
-        g = self.grip_min
-        grips = g + (1 - g) * 0.5 * (1 + depth[:, None, None] * np.sin(theta(tm) + phase[:, None, None]))
-        return DecodedBody(t, xi, stretch, grips)
+        stretch, grip = self._wave(a[:, None, None, :])  # (B, time, cell) by broadcasting
+        return DecodedBody(t, xi, stretch(t[None, :, None], xi[None, None]), grip(tm[None, :, None], xi[None, None]))
 
     def actuation_cost(self, actions: np.ndarray, n_steps: int = DEFAULT_STEPS) -> np.ndarray:
         """Mean over the period and the body of ``(phi' T / max_amplitude)^2`` (dimensionless), shape (B,)."""

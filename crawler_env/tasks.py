@@ -286,8 +286,10 @@ class GaitTask:
             from_rest, strict, tol: as for ``crawler_env.limit_cycles`` (default: this task's bound).
         """
         a = self.space.check_actions(actions)
-        ctx = self.contexts(contexts, a.shape[0])
-        tol = tol or self.tol
+        return self._solve(a, self.contexts(contexts, a.shape[0]), from_rest, strict, tol or self.tol)
+
+    def _solve(self, a: np.ndarray, ctx: np.ndarray, from_rest: bool, strict: bool, tol: Tolerances) -> LimitCycleBatch:
+        """``solve`` of validated actions (B, dim) and contexts (B, 3)."""
         parts = []
         for i in range(0, a.shape[0], CHUNK):
             acts, ctxs = a[i : i + CHUNK], ctx[i : i + CHUNK]
@@ -300,7 +302,7 @@ class GaitTask:
         """Every reward term of these gaits (one batched solve)."""
         a = self.space.check_actions(actions)
         ctx = self.contexts(contexts, a.shape[0])
-        lc = self.solve(a, ctx)
+        lc = self._solve(a, ctx, False, False, self.tol)
         valid = lc.converged & np.isfinite(lc.velocity_low)
         velocity = lc.velocity_low.copy()
         if self.reward_mode == "from_state":

@@ -10,6 +10,7 @@ from gymnasium import spaces
 
 from .. import validation as check
 from .discrete_gait import discrete_gait_task
+from .gait_env import action_space
 
 
 class DiscreteControlEnv(gym.Env):
@@ -67,7 +68,7 @@ class DiscreteControlEnv(gym.Env):
         lo, hi = float(pair[0]), float(pair[1])
         self.v_range = (lo, hi)
         self.task = discrete_gait_task(**kwargs)
-        self.action_space = spaces.Box(-1.0, 1.0, (self.task.dim,), np.float32)
+        self.action_space = action_space(self.task)
         bound = 100.0 + 10 * max(abs(lo), abs(hi))
         c_low, c_high = self.task.ranges.box()
         low = np.concatenate([[-bound], c_low]).astype(np.float32)
