@@ -4,7 +4,8 @@
     python train.py --algo cma --timesteps 4096 --out runs/cma
     python train.py --env-kwargs '{"slope_range": [0, 0.05]}' --out runs/slope
 
-Writes into --out: the model, metrics.json, gait.json, report.png; prints a summary table.
+Writes into --out: model.zip (model.npy for cma/random), metrics.json, gait.json, report.png, gait.gif,
+curve.json, checkpoints/ (with manifest.json) and tensorboard/; prints a summary table.
 """
 
 from __future__ import annotations
@@ -13,6 +14,7 @@ import argparse
 import dataclasses
 import json
 import sys
+from pathlib import Path
 
 from agents.hyperparams import ALGORITHMS
 from agents.training import TrainOptions, train
@@ -65,11 +67,13 @@ def main(argv: list[str] | None = None) -> int:
     try:
         opts = parse_args(argv)
         metrics = train(opts)
-    except (ValueError, TypeError, FileExistsError, FileNotFoundError) as err:
+    except (ValueError, TypeError, OSError) as err:  # bad options or an unwritable --out: a message, no traceback
         print(f"error: {err}", file=sys.stderr)
         return 2
     print(summary(metrics))
-    print(f"outputs in {opts.out}: model, metrics.json, gait.json, report.png")
+    print(f"outputs in {opts.out}: {', '.join(metrics['files'])}")
+    if "tensorboard" in metrics["files"]:
+        print(f"watch with: tensorboard --logdir {Path(opts.out) / 'tensorboard'}")
     return 0
 
 

@@ -57,6 +57,7 @@ class RandomSearchBaseline(_Baseline):
     batch: int = 64
 
     def learn(self, total_timesteps: int) -> RandomSearchBaseline:
+        """Score ``total_timesteps`` random gaits in batches; keep the best (``best_action``, ``curve``)."""
         self._task = _task(self.env_id, self.env_kwargs)
         rng = np.random.default_rng(self.seed)
         t0, evals = time.perf_counter(), 0
@@ -76,6 +77,7 @@ class CMAESBaseline(_Baseline):
     popsize: int = 16
 
     def learn(self, total_timesteps: int) -> CMAESBaseline:
+        """Run CMA-ES for ``total_timesteps`` gait evaluations, each generation one batched solve."""
         import cma
 
         self._task = _task(self.env_id, self.env_kwargs)

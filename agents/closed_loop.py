@@ -45,6 +45,7 @@ class ClosedLoopCheck:
     verdict: str
 
     def to_dict(self) -> dict:
+        """The check as JSON-ready values (arrays as lists)."""
         return {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in self.__dict__.items()}
 
 

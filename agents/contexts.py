@@ -49,6 +49,7 @@ class ContextualReport:
     random_gaits: int
 
     def to_dict(self) -> dict:
+        """The report as JSON-ready values (arrays as lists), as in ``metrics.json``."""
         return {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in self.__dict__.items()}
 
 
@@ -65,14 +66,18 @@ def contextual_evaluation(
     """Evaluate ``policy`` (SB3's ``predict``; it observes the context) on the held-out grid of ``env_id``."""
     import gymnasium as gym
 
-    task = gym.make(env_id, **(env_kwargs or {})).unwrapped.task
+    env = gym.make(env_id, **(env_kwargs or {}))
+    task = env.unwrapped.task
     contexts = context_grid(task.ranges) if grid is None else np.asarray(grid, dtype=float)
-    obs = contexts.astype(np.float32)
-    if obs.shape[1] != task.ranges.array.shape[0]:
+    if contexts.ndim != 2 or contexts.shape[1] != task.ranges.array.shape[0]:
         raise ValueError("contexts must be rows [slope, friction_scale, mass_scale]")
-    actions, _ = policy.predict(obs, deterministic=True)
-    actions = np.asarray(actions, dtype=float).reshape(len(contexts), -1)
-    mine = task.evaluate(actions, contexts)
+    if env.observation_space.shape[0] == contexts.shape[1]:  # a gait env: the policy picks a gait per context
+        actions, _ = policy.predict(contexts.astype(np.float32), deterministic=True)
+        mine = task.evaluate(np.asarray(actions, dtype=float).reshape(len(contexts), -1), contexts)
+        mine_reward, mine_velocity = mine.reward, np.where(mine.valid, mine.velocity, np.nan)
+    else:  # the closed loop (DiscreteControl-v0): its asymptotic reward per period, from rest
+        runs = [closed_loop_from_rest(policy, task, ctx) for ctx in contexts]
+        mine_reward, mine_velocity = np.array([r[0] for r in runs]), np.array([r[1] for r in runs])
     blind_gait = CMAESBaseline(env_id, env_kwargs, seed).learn(budget).best_action
     blind = task.evaluate(np.tile(blind_gait, (len(contexts), 1)), contexts).reward
     rng = np.random.default_rng(seed)
@@ -83,20 +88,36 @@ def contextual_evaluation(
         optimum[k], optimum_v[k] = res.reward[0], res.velocity[0] if res.valid[0] else np.nan
         random_mean[k] = task.evaluate(rng.uniform(-1, 1, (random_gaits, task.dim)), ctx).reward.mean()
     span = optimum - random_mean
-    score = np.where(span > 0, (mine.reward - random_mean) / np.where(span > 0, span, 1.0), 1.0)
-    differ = np.abs(mine.reward - blind) > 1e-9 * np.maximum(1.0, np.abs(blind))
+    score = np.where(span > 0, (mine_reward - random_mean) / np.where(span > 0, span, 1.0), 1.0)
+    differ = np.abs(mine_reward - blind) > 1e-9 * np.maximum(1.0, np.abs(blind))
     return ContextualReport(
         contexts,
-        mine.reward,
+        mine_reward,
         optimum,
         blind,
         random_mean,
-        np.where(mine.valid, mine.velocity, np.nan),
+        mine_velocity,
         optimum_v,
         score,
         float(score.mean()),
         float(score.min()),
-        bool(np.all(mine.reward[differ] >= blind[differ])),
+        bool(np.all(mine_reward[differ] >= blind[differ])),
         int(budget),
         int(random_gaits),
     )
+
+
+def closed_loop_from_rest(policy, task, context: np.ndarray, periods: int = 40, tail: int = 10) -> tuple[float, float]:
+    """The policy in closed loop from rest at ``context``: mean reward and average velocity (m/s) of the
+    last ``tail`` of ``periods`` periods (its regime, whose per-period reward is what CMA-ES's fixed
+    gaits are scored on, asymptotically)."""
+    unit, v = task.space.velocity_unit, 0.0
+    rewards, velocities = [], []
+    for _ in range(periods):
+        obs = np.concatenate([[v / unit], context]).astype(np.float32)
+        action, _ = policy.predict(obs, deterministic=True)
+        r = task.period(np.asarray(action, dtype=float).reshape(-1), context, v)
+        v = r.v_end
+        rewards.append(r.reward)
+        velocities.append(r.average_velocity if r.valid else np.nan)
+    return float(np.mean(rewards[-tail:])), float(np.mean(velocities[-tail:]))

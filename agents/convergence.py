@@ -37,6 +37,7 @@ class ConvergenceCheck:
     converges_regardless: bool
 
     def to_dict(self) -> dict:
+        """The check as JSON-ready values (arrays as lists)."""
         return {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in self.__dict__.items()}
 
 

@@ -5,6 +5,9 @@ from __future__ import annotations
 from typing import Any
 
 ALGORITHMS = ("ppo", "sac", "td3", "cma", "random")
+SB3_ALGORITHMS = ("ppo", "sac", "td3")
+RUN_DEFAULTS = {"n_timesteps": 16_384, "n_envs": 16}
+"""The default budget and vector width of train.py (its TrainOptions), also written into the zoo's files."""
 
 # SAC and TD3 share one off-policy setting (hyperparams_for hands out deep copies)
 _OFF_POLICY: dict[str, Any] = dict(
@@ -32,7 +35,8 @@ _DISCRETE_GAIT: dict[str, dict[str, Any]] = {
         policy_kwargs=dict(net_arch=[64, 64], log_std_init=-0.5),
     ),
     "sac": _OFF_POLICY,
-    "td3": _OFF_POLICY,
+    # exploration noise in the zoo's words (train.py builds SB3's NormalActionNoise from them)
+    "td3": dict(_OFF_POLICY, noise_type="normal", noise_std=0.2),
     "cma": dict(sigma0=0.5, popsize=16),
     "random": dict(batch=64),
 }
@@ -64,3 +68,16 @@ def hyperparams_for(env_id: str, algo: str) -> dict[str, Any]:
     import copy
 
     return copy.deepcopy(HYPERPARAMS[env_id][algo])
+
+
+def sb3_kwargs(hyperparams: dict[str, Any], n_actions: int) -> dict[str, Any]:
+    """Keyword arguments for the SB3 constructor: the zoo-style ``noise_type``/``noise_std`` become an action noise."""
+    kwargs = dict(hyperparams)
+    noise, std = kwargs.pop("noise_type", None), kwargs.pop("noise_std", None)
+    if noise is not None:
+        import numpy as np
+        from stable_baselines3.common.noise import NormalActionNoise, OrnsteinUhlenbeckActionNoise
+
+        cls = {"normal": NormalActionNoise, "ornstein-uhlenbeck": OrnsteinUhlenbeckActionNoise}[noise]
+        kwargs["action_noise"] = cls(np.zeros(n_actions), std * np.ones(n_actions))
+    return kwargs

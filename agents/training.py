@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import contextlib
+import importlib.util
 import json
 import logging
 import platform
@@ -17,8 +19,11 @@ import numpy as np
 import crawler_env
 
 from .baselines import CMAESBaseline, RandomSearchBaseline
+from .contexts import closed_loop_from_rest
 from .evaluation import GaitReport, evaluate_gait
-from .hyperparams import ALGORITHMS, hyperparams_for
+from .gait_file import gait_record
+from .hyperparams import ALGORITHMS, RUN_DEFAULTS, hyperparams_for, sb3_kwargs
+from .outputs import CheckpointManifest, atomic_path, finite_json, write_json
 from .vec_env import make_sb3_env
 
 log = logging.getLogger(__name__)
@@ -32,9 +37,11 @@ class TrainOptions:
 
     env: str = field(default="crawler_env/DiscreteGait-v0", metadata={"help": "registered env id"})
     algo: str = field(default="ppo", metadata={"help": "algorithm: ppo, sac, td3 (stable-baselines3), cma or random"})
-    timesteps: int = field(default=16_384, metadata={"help": "gait evaluations (env steps) to spend"})
+    timesteps: int = field(default=RUN_DEFAULTS["n_timesteps"], metadata={"help": "gait evaluations (env steps) to spend"})
     seed: int = field(default=0, metadata={"help": "seed of the env, the algorithm and torch"})
-    n_envs: int = field(default=16, metadata={"help": "parallel envs (one batched solve per step with a native vector env)"})
+    n_envs: int = field(
+        default=RUN_DEFAULTS["n_envs"], metadata={"help": "parallel envs (one batched solve per step with a native vector env)"}
+    )
     out: str = field(default="runs/default", metadata={"help": "output folder"})
     resume: bool = field(default=False, metadata={"help": "continue from the last checkpoint in --out"})
     force: bool = field(default=False, metadata={"help": "replace an existing --out (only a previous run of train.py)"})
@@ -42,6 +49,11 @@ class TrainOptions:
     checkpoint_freq: int = field(default=4_096, metadata={"help": "save a checkpoint every this many timesteps"})
     baselines: bool = field(default=True, metadata={"help": "also run CMA-ES and random search with the same budget"})
     progress_bar: bool = field(default=True, metadata={"help": "show a progress bar during training"})
+    tensorboard: bool = field(
+        default=True,
+        metadata={"help": "write TensorBoard logs into --out/tensorboard (when the tensorboard package is installed)"},
+    )
+    animation: bool = field(default=True, metadata={"help": "write gait.gif, an animation of the learned gait (needs pillow)"})
     context_budget: int = field(
         default=512,
         metadata={"help": "CMA-ES evaluations per held-out context (envs with context ranges; 0: no contextual evaluation)"},
@@ -51,15 +63,26 @@ class TrainOptions:
     )
 
     def validate(self) -> None:
+        """Check every option, the env keywords included (by building the env), before anything is written."""
         if self.env not in gym.registry:
             ids = sorted(i for i in gym.registry if i.startswith("crawler_env/"))
             raise ValueError(f"unknown env {self.env!r}; choose one of {ids}")
         hyperparams_for(self.env, self.algo)
         if self.timesteps < 1 or self.n_envs < 1 or self.eval_freq < 1 or self.checkpoint_freq < 1:
             raise ValueError("timesteps, n_envs, eval_freq and checkpoint_freq must be positive")
+        if not 0 <= self.seed < 2**31:
+            raise ValueError(f"--seed must be in [0, 2**31), got {self.seed}")
+        if self.context_budget < 0:
+            raise ValueError(f"--context-budget must be >= 0, got {self.context_budget}")
+        gym.make(self.env, **self.env_kwargs).close()  # bad env keywords raise here, naming the valid ones
 
 
-RUN_FILES = frozenset({"model.zip", "model.npy", "metrics.json", "gait.json", "report.png", "curve.json", "checkpoints"})
+METRICS_FORMAT = "crawler_env.metrics/1"
+"""The ``format`` field of metrics.json; its schema is docs/outputs.md."""
+
+RUN_FILES = frozenset(
+    {"model.zip", "model.npy", "metrics.json", "gait.json", "report.png", "gait.gif", "curve.json", "checkpoints", "tensorboard"}
+)
 """What a run of train.py writes into its folder: the only entries ``--force`` may delete."""
 
 
@@ -81,15 +104,37 @@ def prepare_output(opts: TrainOptions) -> Path:
         raise ValueError("--out must name a folder")
     if out.exists() and not out.is_dir():
         raise FileExistsError(f"--out {out} is a file, not a folder")
-    if out.exists() and any(out.iterdir()) and not opts.resume:
+    if opts.resume:
+        if not (out / "checkpoints").is_dir() and opts.algo in SB3_ALGOS:
+            raise FileNotFoundError(f"--resume: no checkpoints in {out}")
+        return out
+    if out.exists() and any(out.iterdir()):
         if not opts.force:
             raise FileExistsError(f"{out} exists and is not empty: pass --resume to continue or --force to overwrite")
         _check_replaceable(out)
         shutil.rmtree(out)
-    if opts.resume and not (out / "checkpoints").exists():
-        raise FileNotFoundError(f"--resume: no checkpoints in {out}")
-    (out / "checkpoints").mkdir(parents=True, exist_ok=True)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        probe = out / ".write-test"
+        probe.write_bytes(b"")
+        probe.unlink()
+    except OSError as err:
+        raise OSError(f"cannot write into --out {out}: {err.strerror or err}") from None
     return out
+
+
+def _discard_if_untrained(out: Path, existed: bool) -> None:
+    """After a failure before the first checkpoint, remove what this run created, so the rerun is not refused."""
+    if (out / "checkpoints").is_dir() and any((out / "checkpoints").glob("*.zip")):
+        return  # something to resume from
+    for name in RUN_FILES:
+        target = out / name
+        if target.is_dir():
+            shutil.rmtree(target, ignore_errors=True)
+        elif target.exists():
+            target.unlink()
+    if not existed and out.is_dir() and not any(out.iterdir()):
+        out.rmdir()
 
 
 class _Curve:
@@ -98,18 +143,28 @@ class _Curve:
     def __init__(self, opts: TrainOptions, start: list | None = None):
         from stable_baselines3.common.callbacks import BaseCallback
 
+        self.base = BaseCallback
         outer = self
         self.points: list[tuple[int, float, float]] = list(start or [])
         self.t0 = time.perf_counter() - (self.points[-1][2] if self.points else 0.0)
         env = gym.make(opts.env, **opts.env_kwargs)
+        closed_loop = env.observation_space.shape[0] != 3  # DiscreteControl-v0 also observes the velocity
 
         class Cb(BaseCallback):
             def _on_step(self) -> bool:
                 if self.num_timesteps - (outer.points[-1][0] if outer.points else 0) >= opts.eval_freq:
                     obs, _ = env.reset(seed=opts.seed)
-                    action, _ = self.model.predict(obs, deterministic=True)
-                    reward = float(env.step(action)[1])
+                    if closed_loop:  # the policy's regime from rest, scored as a fixed gait is (per period)
+                        reward, velocity = closed_loop_from_rest(self.model, env.unwrapped.task, env.unwrapped.context)
+                    else:
+                        action, _ = self.model.predict(obs, deterministic=True)
+                        _, r, _, _, info = env.step(action)
+                        reward, velocity = float(r), float(info["velocity"])
                     outer.points.append((int(self.num_timesteps), reward, time.perf_counter() - outer.t0))
+                    # SB3's own logger: TensorBoard shows these beside the algorithm's losses
+                    self.logger.record("gait/reward", reward)
+                    self.logger.record("gait/best_reward", max(p[1] for p in outer.points))
+                    self.logger.record("gait/velocity_mm_s", 1e3 * velocity)
                 return True
 
         self.callback = Cb()
@@ -121,50 +176,74 @@ def _sb3_class(algo: str):
     return {"ppo": sb3.PPO, "sac": sb3.SAC, "td3": sb3.TD3}[algo]
 
 
+def _load_checkpoint(cls, manifest: CheckpointManifest, venv, seed: int):
+    """The newest listed checkpoint that loads (a truncated one is skipped with a warning), or None."""
+    for path in manifest.newest_first():
+        try:
+            model = cls.load(path, env=venv, seed=seed)
+        except Exception as err:  # noqa: BLE001  a damaged zip fails in many ways (zipfile, pickle, torch)
+            log.warning("cannot load checkpoint %s (%s); trying an older one", path, err)
+            continue
+        log.info("resumed from %s at %d timesteps", path, model.num_timesteps)
+        return model
+    return None
+
+
+def _tensorboard_dir(opts: TrainOptions, out: Path) -> Path | None:
+    if not opts.tensorboard:
+        return None
+    try:
+        import tensorboard  # noqa: F401
+    except ImportError:
+        log.warning("tensorboard is not installed: no TensorBoard logs (pip install tensorboard)")
+        return None
+    return out / "tensorboard"
+
+
 def train_sb3(opts: TrainOptions, out: Path):
     """Train (or resume) an SB3 model; returns (model, learning curve)."""
     import torch
-    from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback
+    from stable_baselines3.common.callbacks import CallbackList
 
     # the policy nets are tiny: torch on one thread leaves the cores to the batched gait solves
     # (numba's threads), instead of the two pools fighting over them
     torch.set_num_threads(1)
     cls = _sb3_class(opts.algo)
     venv = make_sb3_env(opts.env, opts.n_envs, opts.seed, opts.env_kwargs)
-    ckpts = sorted((out / "checkpoints").glob("*.zip"), key=lambda p: p.stat().st_mtime)
-    state = json.loads((out / "curve.json").read_text()) if (out / "curve.json").exists() else []
-    if opts.resume and ckpts:
-        model = cls.load(ckpts[-1], env=venv, seed=opts.seed)
-        log.info("resumed from %s at %d timesteps", ckpts[-1], model.num_timesteps)
-    else:
-        kwargs = hyperparams_for(opts.env, opts.algo)
-        if opts.algo == "td3":
-            from stable_baselines3.common.noise import NormalActionNoise
-
-            d = venv.action_space.shape[0]
-            kwargs["action_noise"] = NormalActionNoise(np.zeros(d), 0.2 * np.ones(d))
-        model = cls("MlpPolicy", venv, seed=opts.seed, verbose=0, **kwargs)
+    manifest = CheckpointManifest(out / "checkpoints")
+    state = json.loads((out / "curve.json").read_text()) if opts.resume and (out / "curve.json").exists() else []
+    model = _load_checkpoint(cls, manifest, venv, opts.seed) if opts.resume else None
+    if opts.resume and model is None:
+        raise FileNotFoundError(f"--resume: no loadable checkpoint listed in {manifest.path}")
+    tb = _tensorboard_dir(opts, out)
+    if model is None:
+        kwargs = sb3_kwargs(hyperparams_for(opts.env, opts.algo), venv.action_space.shape[0])
+        model = cls("MlpPolicy", venv, seed=opts.seed, verbose=0, tensorboard_log=str(tb) if tb else None, **kwargs)
         state = []
+    elif tb:
+        model.tensorboard_log = str(tb)
     curve = _Curve(opts, state)
     save_every = max(1, opts.checkpoint_freq // opts.n_envs)
-    checkpoint = CheckpointCallback(save_every, str(out / "checkpoints"), name_prefix=opts.algo)
 
-    class Save(CheckpointCallback):
+    class Checkpoint(curve.base):
+        """Every ``save_every`` vector steps: a checkpoint (atomic, listed in the manifest) and the curve so far."""
+
         def _on_step(self) -> bool:
-            if self.n_calls % self.save_freq == 0:
-                (out / "curve.json").write_text(json.dumps(curve.points))
+            if self.n_calls % save_every == 0:
+                manifest.save(self.model.save, self.num_timesteps, opts.algo)
+                write_json(out / "curve.json", curve.points, indent=None)
             return True
 
     remaining = opts.timesteps - model.num_timesteps
     if remaining > 0:
         model.learn(
             remaining,
-            callback=CallbackList([checkpoint, Save(save_every, str(out)), curve.callback]),
+            callback=CallbackList([Checkpoint(), curve.callback]),
             reset_num_timesteps=not opts.resume,
             progress_bar=opts.progress_bar,
+            tb_log_name=opts.algo,
         )
-    (out / "curve.json").write_text(json.dumps(curve.points))
-    model.save(out / "model")
+    write_json(out / "curve.json", curve.points, indent=None)
     return model, curve.points
 
 
@@ -175,17 +254,24 @@ def run_baseline(algo: str, opts: TrainOptions):
 
 
 def train(opts: TrainOptions) -> dict[str, Any]:
-    """Run ``opts`` end to end and write model, metrics.json, gait.json, report.png into ``out``."""
+    """Run ``opts`` end to end and write model, metrics.json, gait.json, report.png (and gait.gif,
+    TensorBoard logs) into ``out``. Options are checked before anything is written; a run that fails
+    before its first checkpoint leaves nothing behind; every file is written atomically."""
     opts.validate()
+    existed = Path(opts.out).exists()
     out = prepare_output(opts)
-    t0 = time.perf_counter()
-    if opts.algo in SB3_ALGOS:
-        policy, curve = train_sb3(opts, out)
-    else:
-        policy = run_baseline(opts.algo, opts)
-        curve = policy.curve
-        np.save(out / "model.npy", policy.best_action)
-    train_seconds = time.perf_counter() - t0
+    try:
+        t0 = time.perf_counter()
+        if opts.algo in SB3_ALGOS:
+            policy, curve = train_sb3(opts, out)
+        else:
+            policy = run_baseline(opts.algo, opts)
+            curve = policy.curve
+        train_seconds = time.perf_counter() - t0
+    except BaseException:
+        if not opts.resume:
+            _discard_if_untrained(out, existed)
+        raise
     learned = evaluate_gait(policy, opts.env, opts.env_kwargs, opts.seed)
     baselines: dict[str, Any] = {}
     if opts.baselines and opts.algo in SB3_ALGOS:
@@ -206,12 +292,55 @@ def train(opts: TrainOptions) -> dict[str, Any]:
         contextual = contextual_evaluation(policy, opts.env, opts.env_kwargs, opts.context_budget, seed=opts.seed)
     metrics = _metrics(opts, learned, baselines, curve, train_seconds)
     metrics["contextual"] = contextual.to_dict() if contextual else None
-    (out / "metrics.json").write_text(json.dumps(metrics, indent=2))
-    (out / "gait.json").write_text(json.dumps(_gait_json(opts, learned), indent=1))
+    _write_outputs(out, opts, policy, learned, curve, baselines, contextual, metrics)
+    return metrics
+
+
+def _write_outputs(out: Path, opts, policy, learned: GaitReport, curve, baselines, contextual, metrics) -> None:
+    """All of a run's files, each to a temporary file first: none is renamed into place unless all were
+    written (a full disk leaves the previous state, not a metrics.json without its report)."""
+    from .animation import write_gait_gif
     from .report import write_report
 
-    write_report(out / "report.png", opts, learned, curve, baselines, contextual)
-    return metrics
+    env = gym.make(opts.env, **opts.env_kwargs).unwrapped
+    env.reset(seed=opts.seed)
+    files = ["metrics.json", "gait.json", "report.png", "model.zip" if opts.algo in SB3_ALGOS else "model.npy"]
+    files += ["gait.gif"] if opts.animation and importlib.util.find_spec("PIL") else []
+    metrics["files"] = sorted(files + [f for f in ("curve.json", "checkpoints", "tensorboard") if (out / f).exists()])
+    with contextlib.ExitStack() as stack:
+        tmp = {name: stack.enter_context(atomic_path(out / name)) for name in files}
+        if opts.algo in SB3_ALGOS:
+            policy.save(tmp["model.zip"])
+        else:
+            np.save(tmp["model.npy"], policy.best_action)
+        tmp["gait.json"].write_text(json.dumps(_gait_json(opts, learned, env), indent=1))
+        write_report(tmp["report.png"], opts, learned, curve, baselines, contextual)
+        if "gait.gif" in tmp:
+            sampled = env.task.sample(learned.action, env.context)
+            write_gait_gif(tmp["gait.gif"], sampled, learned.check.alpha, opts.env.split("/")[-1])
+        tmp["metrics.json"].write_text(json.dumps(finite_json(metrics), indent=2, allow_nan=False))
+    _log_summary(opts, out, metrics)
+
+
+def _log_summary(opts: TrainOptions, out: Path, metrics: dict[str, Any]) -> None:
+    """The run's result as TensorBoard scalars (SB3's logger): the learned gait against the baselines, the verdict."""
+    tb = _tensorboard_dir(opts, out)
+    if tb is None:
+        return
+    from stable_baselines3.common.logger import configure
+
+    logger = configure(str(tb / "summary"), ["tensorboard"])
+    logger.record("result/learned_velocity_mm_s", 1e3 * metrics["learned"]["guaranteed_velocity"])
+    for name, b in metrics["baselines"].items():
+        logger.record(f"result/{name}_velocity_mm_s", 1e3 * b["guaranteed_velocity"])
+        for evals, best, _ in b["curve"]:  # the baselines' curves beside the algorithm's gait/best_reward
+            logger.record(f"baseline/{name}_best_reward", best)
+            logger.dump(int(evals))
+    if metrics["fraction_of_cma"] is not None:
+        logger.record("result/fraction_of_cma", metrics["fraction_of_cma"])
+    logger.record("result/converges_regardless", int(bool(metrics["converges_regardless"])))
+    logger.dump(int(opts.timesteps))
+    logger.close()
 
 
 def _metrics(opts: TrainOptions, learned: GaitReport, baselines: dict, curve, seconds: float) -> dict[str, Any]:
@@ -219,7 +348,16 @@ def _metrics(opts: TrainOptions, learned: GaitReport, baselines: dict, curve, se
     import torch
 
     cma = baselines.get("cma", {}).get("guaranteed_velocity")
+    unit = gym.make(opts.env, **opts.env_kwargs).unwrapped.task.space.velocity_unit
     return {
+        "format": METRICS_FORMAT,
+        "units": {
+            "velocities": "m/s (guaranteed_velocity, velocity_range, alpha, beta, v0, limit, average_velocity, velocities)",
+            "rewards": "dimensionless: velocity / velocity_unit minus the weighted actuation cost",
+            "velocity_unit": unit,
+            "times": "s (seconds, timings, the learning curves' third column)",
+            "evaluations": "gait evaluations = env steps (the learning curves' first column)",
+        },
         "options": asdict(opts),
         "learned": {
             "guaranteed_velocity": learned.guaranteed_velocity,
@@ -252,12 +390,8 @@ def _jsonable(kwargs: dict[str, Any]) -> dict[str, Any]:
     return json.loads(json.dumps(kwargs, default=repr))
 
 
-def _gait_json(opts: TrainOptions, learned: GaitReport) -> dict[str, Any]:
-    env = gym.make(opts.env, **opts.env_kwargs).unwrapped
-    data: dict[str, Any] = {"env": opts.env, "action": learned.action.tolist()}
-    data.update(env.task.space.decode(learned.action, 64).to_dict())
-    data["units"] = {"t": "s", "links_m": "m", "xi_m": "m", "stretch": "dx/dxi", "grips": "fraction of full friction"}
-    return data
+def _gait_json(opts: TrainOptions, learned: GaitReport, env) -> dict[str, Any]:
+    return gait_record(opts.env, opts.env_kwargs, env.task, learned.action, env.context, learned.velocity_range)
 
 
 __all__ = ["TrainOptions", "train", "ALGORITHMS"]

@@ -38,8 +38,10 @@ class NativeVecEnv(VecEnv):
         obs, rew, term, trunc, info = self.venv.step(self._actions)
         done = term | trunc
         infos: list[dict[str, Any]] = []
+        finished = info.get("final_info", {})  # SAME_STEP: a finished episode's step info lives here
         for i in range(self.num_envs):
-            item = {k: v[i] for k, v in info.items() if not k.startswith("_") and k != "final_obs"}
+            item = {k: v[i] for k, v in info.items() if not k.startswith("_") and k not in ("final_obs", "final_info")}
+            item.update({k: v[i] for k, v in finished.items() if not k.startswith("_") and finished["_" + k][i]})
             if done[i]:
                 item["terminal_observation"] = info["final_obs"][i]
                 item["TimeLimit.truncated"] = bool(trunc[i] and not term[i])

@@ -43,6 +43,7 @@ class DecodedBody:
     grips: np.ndarray
 
     def to_dict(self, g: int = 0) -> dict:
+        """Gait g as JSON-ready lists: ``t`` (N + 1,), ``xi_m`` (C,), ``stretch`` (N + 1, C), ``grips`` (N, C)."""
         g_stretch, g_grips = self.stretch[g].tolist(), self.grips[g].tolist()
         return {"t": self.t.tolist(), "xi_m": self.xi.tolist(), "stretch": g_stretch, "grips": g_grips}
 

@@ -124,6 +124,7 @@ class FrictionLaw:
 
     @property
     def schedules(self) -> dict[str, Schedule]:
+        """The coefficients that are periodic schedules (their periods must agree with the crawler's)."""
         return {n: getattr(self, n) for n in ("mu_plus", "mu_minus", "c_plus", "c_minus", "psi_scale")}
 
     @property

@@ -97,6 +97,7 @@ class Context:
     mass_scale: float = 1.0
 
     def as_array(self) -> np.ndarray:
+        """``[slope, friction_scale, mass_scale]``, shape (3,)."""
         return np.array([self.slope, self.friction_scale, self.mass_scale])
 
 
@@ -119,6 +120,7 @@ class DecodedGait:
     grips: np.ndarray
 
     def to_dict(self, g: int = 0) -> dict:
+        """Gait g as JSON-ready lists: ``t`` (N + 1,), ``links_m`` (N + 1, links), ``grips`` (N, masses)."""
         return {"t": self.t.tolist(), "links_m": self.links[g].tolist(), "grips": self.grips[g].tolist()}
 
 
@@ -177,14 +179,17 @@ class DiscreteGaitSpace:
 
     @property
     def n_links(self) -> int:
+        """Links in the chain, ``n_masses - 1``."""
         return self.n_masses - 1
 
     @property
     def link_dim(self) -> int:
+        """Action entries per link (its stroke's coefficients)."""
         return 2 * self.harmonics if self.waveform == "smooth" else self.knots
 
     @property
     def grip_dim(self) -> int:
+        """Action entries per mass (its grip's mean and harmonics)."""
         return 1 + 2 * self.grip_harmonics if self.waveform == "smooth" else self.knots
 
     @property

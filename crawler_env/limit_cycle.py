@@ -144,6 +144,7 @@ class LimitCycle:
 
     @property
     def width(self) -> float:
+        """``beta - alpha``, m/s: 0 for a unique cycle."""
         return self.beta - self.alpha
 
 
@@ -220,6 +221,7 @@ class LimitCycleBatch:
 
     @property
     def items(self) -> tuple[LimitCycle, ...]:
+        """The batch as a list of ``LimitCycle`` (one per gait)."""
         return tuple(self[g] for g in range(len(self)))
 
     @staticmethod
@@ -486,6 +488,7 @@ class ConvergenceReport:
 
     @property
     def all_converged(self) -> bool:
+        """Every initial state's orbit converged within the period budget."""
         return bool(np.all(self.converged))
 
 

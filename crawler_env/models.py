@@ -149,14 +149,17 @@ class DiscreteCrawler:
 
     @property
     def n_masses(self) -> int:
+        """Number of masses."""
         return len(self.masses)
 
     @property
     def total_mass(self) -> float:
+        """Sum of the masses M, kg."""
         return float(sum(self.masses))
 
     @property
     def is_monotone(self) -> bool:
+        """No Stribeck part anywhere: the Poincare map is monotone and its fixed points form ``[alpha, beta]``."""
         return all(f.is_monotone for f in self.friction)
 
     @property
@@ -369,10 +372,12 @@ class ContinuousCrawler:
 
     @property
     def total_mass(self) -> float:
+        """The body's mass, density times length, kg."""
         return float((self._cell_density() * np.diff(self._edges)).sum())
 
     @property
     def is_monotone(self) -> bool:
+        """No Stribeck part: the Poincare map is monotone."""
         return True
 
     def node_positions(self, t: np.ndarray) -> np.ndarray:

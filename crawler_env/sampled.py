@@ -76,10 +76,12 @@ class SampledCrawler:
 
     @property
     def n_gaits(self) -> int:
+        """G, the batch size."""
         return int(self.period.shape[0])
 
     @property
     def n_steps(self) -> int:
+        """N, steps per period."""
         return int(self.w.shape[1])
 
     @property
@@ -91,6 +93,33 @@ class SampledCrawler:
     def velocity_scale(self) -> np.ndarray:
         """max |w| over contacts, ramps and steps (m/s), floored at 1e-3 m/s: the scale of tolerances."""
         return self._summary.velocity_scale
+
+    def to_dict(self) -> dict[str, list]:
+        """Every array as nested lists (JSON: Python floats round-trip exactly), keyed by field name,
+        and their shapes under ``"shapes"`` (empty axes do not survive as lists)."""
+        data: dict = {f.name: getattr(self, f.name).tolist() for f in fields(self)}
+        data["shapes"] = {f.name: list(getattr(self, f.name).shape) for f in fields(self)}
+        return data
+
+    @classmethod
+    def from_dict(cls, data: dict) -> SampledCrawler:
+        """The inverse of ``to_dict`` (validated as any ``SampledCrawler``).
+
+        Raises:
+            ValueError: for a missing or unknown field, or arrays that do not make a crawler.
+        """
+        names = [f.name for f in fields(cls)]
+        shapes = data.get("shapes", {})
+        missing, unknown = sorted(set(names) - set(data)), sorted(set(data) - set(names) - {"shapes"})
+        if missing or unknown:
+            raise ValueError(f"a SampledCrawler needs the fields {names}; missing {missing}, unknown {unknown}")
+        ints = {"psi_n": np.int64, "kink": np.bool_}
+        arrays = {n: np.asarray(data[n], dtype=ints.get(n, np.float64)) for n in names}
+        try:
+            arrays = {n: a.reshape(shapes[n]) if n in shapes else a for n, a in arrays.items()}
+        except ValueError as err:
+            raise ValueError(f"SampledCrawler arrays do not match their shapes: {err}") from None
+        return cls(**arrays)
 
     def raw(self) -> K.Raw:
         """The arrays the compiled kernels read, by name (``_kernels.Raw``)."""
@@ -120,6 +149,7 @@ class SampledCrawler:
         return tuple(a[g] for a in self.kernel_args())
 
     def select(self, index: np.ndarray | Sequence[int]) -> SampledCrawler:
+        """The gaits at ``index`` as a new batch (every array indexed on its batch axis)."""
         idx = np.asarray(index)
         return SampledCrawler(**{f.name: getattr(self, f.name)[idx] for f in fields(self)})
 

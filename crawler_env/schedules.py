@@ -52,6 +52,7 @@ class Schedule:
 
     @property
     def is_constant(self) -> bool:
+        """Whether the schedule is the same at every time (no shape change, no events)."""
         return False
 
     @property
@@ -82,9 +83,11 @@ class Constant(Schedule):
 
     @property
     def is_constant(self) -> bool:
+        """Always True."""
         return True
 
     def rate(self, t0: np.ndarray, t1: np.ndarray) -> np.ndarray:
+        """Difference quotients over ``[t0, t1]``: zero, shape of ``t0``."""
         return np.zeros(np.broadcast(np.asarray(t0), np.asarray(t1)).shape)
 
 
@@ -166,6 +169,7 @@ class PiecewiseLinear(Schedule):
 
     @property
     def breakpoints(self) -> tuple[float, ...]:
+        """The kink times in ``[0, period)``, s (put on the solver's grid)."""
         return self.times if len(self.times) > 1 else ()
 
     def rate(self, t0: np.ndarray, t1: np.ndarray) -> np.ndarray:
@@ -201,6 +205,7 @@ class Affine(Schedule):
 
     @property
     def period(self) -> float | None:  # type: ignore[override]
+        """The base schedule's period, s."""
         return self.base.period
 
     def __call__(self, t: np.ndarray | float) -> np.ndarray:
@@ -208,9 +213,11 @@ class Affine(Schedule):
 
     @property
     def breakpoints(self) -> tuple[float, ...]:
+        """The base schedule's kink times, s."""
         return self.base.breakpoints if self.scale != 0.0 else ()
 
     def rate(self, t0: np.ndarray, t1: np.ndarray) -> np.ndarray:
+        """``scale`` times the base schedule's difference quotients over ``[t0, t1]``."""
         return self.scale * self.base.rate(t0, t1)
 
 
@@ -231,6 +238,7 @@ class Sum(Schedule):
 
     @property
     def period(self) -> float | None:  # type: ignore[override]
+        """The longest of the terms' periods, s (they must be commensurate)."""
         periods = [s.period for s in self.terms if s.period is not None]
         return max(periods) if periods else None
 
@@ -239,11 +247,13 @@ class Sum(Schedule):
 
     @property
     def breakpoints(self) -> tuple[float, ...]:
+        """Every term's kink times, merged, s."""
         if self.period is None:
             return ()
         return tuple(np.unique(np.concatenate([np.zeros(0), *(breakpoints_over(s, self.period) for s in self.terms)])))
 
     def rate(self, t0: np.ndarray, t1: np.ndarray) -> np.ndarray:
+        """The sum of the terms' difference quotients over ``[t0, t1]``."""
         return sum((s.rate(t0, t1) for s in self.terms), np.zeros(np.broadcast(np.asarray(t0), np.asarray(t1)).shape))
 
 
@@ -357,6 +367,7 @@ class FunctionSchedule(Schedule):
 
     @property
     def breakpoints(self) -> tuple[float, ...]:
+        """The kink times given as ``kinks``, s."""
         return self.kinks
 
 

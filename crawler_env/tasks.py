@@ -258,11 +258,17 @@ class GaitTask:
 
     @property
     def dim(self) -> int:
+        """Action dimension, the gait space's."""
         return self.space.dim
 
     def contexts(self, contexts: np.ndarray | None, n: int) -> np.ndarray:
         """Validated contexts for n gaits, shape (n, 3); None: the nominal context."""
         return check.contexts(self.ranges.nominal if contexts is None else contexts, n)
+
+    def decode(self, actions: np.ndarray):
+        """The decoded gaits (their schedules sampled at this task's ``n_steps``; ``.to_dict()`` gives
+        JSON-ready lists): what the envs keep out of ``info`` so that it stays fixed-shape."""
+        return self.space.decode(self.space.check_actions(actions), self.n_steps)
 
     def sample(self, actions: np.ndarray, contexts: np.ndarray | None = None) -> SampledCrawler:
         """The gaits of these actions in these contexts as one solver batch."""

@@ -53,6 +53,7 @@ def finite_array(name: str, value: object) -> np.ndarray:
 
 
 def positive(name: str, value: object) -> float:
+    """A finite float > 0."""
     out = finite(name, value)
     if out <= 0:
         raise ValueError(f"{name} must be positive, got {value!r}")
@@ -134,8 +135,13 @@ def contexts(value: object, n: int) -> np.ndarray:
 
 def actions(value: object, dim: int) -> np.ndarray:
     """A batch of actions, shape (B, dim) (one action (dim,) becomes a batch of one), finite, clipped
-    to the box ``[-1, 1]^dim``."""
-    a = np.asarray(value, dtype=float)
+    to the box ``[-1, 1]^dim``; complex or non-numeric actions raise (``TypeError``, ``ValueError``)."""
+    raw = np.asarray(value)
+    if np.iscomplexobj(raw):
+        raise TypeError("actions must be real, got complex values")
+    if raw.dtype.kind not in "biuf":
+        raise TypeError(f"actions must be real numbers, got dtype {raw.dtype}")
+    a = raw.astype(float)
     if a.ndim == 1:
         a = a[None]
     if a.ndim != 2 or a.shape[1] != dim:

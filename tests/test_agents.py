@@ -142,6 +142,6 @@ def test_force_replaces_only_a_previous_run(tmp_path, monkeypatch):
     (run / "checkpoints").mkdir(parents=True)
     (run / "metrics.json").write_text("{}")
     assert prepare_output(TrainOptions(out=str(run), force=True)) == run
-    assert not (run / "metrics.json").exists() and (run / "checkpoints").is_dir()
+    assert not (run / "metrics.json").exists() and run.is_dir() and not any(run.iterdir())
     with pytest.raises(FileExistsError, match="is a file"):
         prepare_output(TrainOptions(out=str(tmp_path / "keep.txt"), force=True))

@@ -132,3 +132,18 @@ def test_context_randomisation_is_observed_and_changes_the_reward():
     obs = [env.reset(seed=s)[0] for s in range(5)]
     assert len({tuple(o) for o in obs}) == 5
     assert all(0 <= o[0] <= 0.1 and 0.5 <= o[1] <= 1.5 for o in obs)
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_bad_actions_raise_on_every_env(env_id):
+    env = gym.make(env_id)
+    env.reset(seed=0)
+    d = env.action_space.shape[0]
+    for bad, err in [
+        (np.zeros((2, d)), ValueError),
+        (np.zeros(d + 1), ValueError),
+        (np.zeros(d) + 1j, TypeError),
+        (np.array(["a"] * d), TypeError),
+    ]:
+        with pytest.raises(err):
+            env.step(bad)

@@ -45,7 +45,7 @@ def test_native_vector_envs_equal_single_envs_seed_for_seed(env_id):
     obs, _ = venv.reset(seed=21)
     actions = np.random.default_rng(1).uniform(-1, 1, venv.action_space.shape)
     _, rewards, term, _, info = venv.step(actions)
-    assert term.all() and info["valid"].all()
+    assert term.all() and info["final_info"]["valid"].all()
     for i in range(3):
         env = gym.make(env_id, **RANGES)
         o, _ = env.reset(seed=21 + i)

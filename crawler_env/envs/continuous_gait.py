@@ -79,7 +79,7 @@ class ContinuousGaitEnv(GaitEnv):
     | `render_mode` | str | None | "rgb_array" |
 
     ## Info
-    As ``DiscreteGait-v0``'s (without ``gait``): ``velocity``, ``velocity_low``/``velocity_high``,
+    As ``DiscreteGait-v0``'s: ``velocity``, ``velocity_low``/``velocity_high``,
     ``alpha``/``beta``, ``unique``, ``periods``, ``residual``, ``valid``, the reward terms.
 
     ## The task
@@ -102,3 +102,4 @@ class ContinuousGaitVectorEnv(GaitVectorEnv):
     """Native vector version of ``ContinuousGaitEnv`` (see ``GaitVectorEnv``)."""
 
     make_task = staticmethod(body_gait_task)
+    env_class = ContinuousGaitEnv

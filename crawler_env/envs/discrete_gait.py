@@ -95,7 +95,9 @@ class DiscreteGaitEnv(GaitEnv):
     ## Info
     ``velocity`` (paid, m/s), ``velocity_low``/``velocity_high`` (range over all cycles),
     ``alpha``/``beta`` (attractor, m/s), ``unique``, ``periods``, ``residual``, ``valid``,
-    ``reward_forward``, ``reward_ctrl``, ``actuation_cost``, ``gait`` (decoded schedules).
+    ``reward_forward``, ``reward_ctrl``, ``actuation_cost``: fixed-shape scalars only (what TorchRL and
+    the vector envs batch). The decoded gait (schedules sampled over a period) is
+    ``env.unwrapped.task.decode(action)``.
 
     ## The task
     ``env.unwrapped.task`` is the env's ``crawler_env.tasks.GaitTask`` (its gait space, context
@@ -111,9 +113,6 @@ class DiscreteGaitEnv(GaitEnv):
     def __init__(self, render_mode: str | None = None, **kwargs: Any) -> None:
         super().__init__(discrete_gait_task(**kwargs), render_mode)
 
-    def _extra_info(self, action: np.ndarray) -> dict:
-        return {"gait": self.task.space.decode(action, self.task.n_steps).to_dict()}
-
     def _grips(self, action: np.ndarray) -> np.ndarray:
         return self.task.space.decode(action, self.task.n_steps).grips[0]
 
@@ -122,3 +121,4 @@ class DiscreteGaitVectorEnv(GaitVectorEnv):
     """Native vector version of ``DiscreteGaitEnv`` (see ``GaitVectorEnv``)."""
 
     make_task = staticmethod(discrete_gait_task)
+    env_class = DiscreteGaitEnv

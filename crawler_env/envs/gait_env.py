@@ -15,10 +15,12 @@ from ..tasks import GaitTask
 
 
 def action_space(task: GaitTask) -> spaces.Box:
+    """``Box(-1, 1, (dim,), float32)``: every action of a task's gait space."""
     return spaces.Box(-1.0, 1.0, (task.dim,), np.float32)
 
 
 def context_space(task: GaitTask) -> spaces.Box:
+    """The box of contexts ``[slope, friction_scale, mass_scale]`` a task draws from, float32."""
     return spaces.Box(*task.ranges.box(), (3,), np.float32)
 
 
@@ -60,14 +62,10 @@ class GaitEnv(gym.Env):
             raise ValueError(f"action must have shape ({self.task.dim},), got {np.shape(action)}")
         res = self.task.evaluate(a, self._context)
         info = res.item(0)
-        info.update(self._extra_info(a[0]))
         self._last = (a[0], info["velocity"])
         if self.render_mode == "human":
             self.render()
         return self._context.astype(np.float32), float(res.reward[0]), True, False, info
-
-    def _extra_info(self, action: np.ndarray) -> dict:
-        return {}
 
     def _grips(self, action: np.ndarray) -> np.ndarray | None:
         return None
@@ -93,19 +91,39 @@ class GaitEnv(gym.Env):
 class GaitVectorEnv(VectorEnv):
     """Native vector version of a one-step gait env: the whole batch in one batched solve.
 
-    Same numbers as ``num_envs`` single envs seeded ``seed, seed + 1, ...``. Autoreset mode is
-    ``SAME_STEP`` (every episode is one step): the returned observation is the next episode's
-    context and ``info["final_obs"]`` holds the finished one's.
+    Same numbers, and the same ``info`` layout, as Gymnasium's ``SyncVectorEnv`` over ``num_envs``
+    single envs seeded ``seed, seed + 1, ...``, in each of Gymnasium's autoreset modes (chosen with
+    ``gym.make_vec(id, n, autoreset_mode=...)``):
+
+    - ``SAME_STEP`` (default, what stable-baselines3 expects): every episode is one step, so each step
+      returns the next episodes' contexts, and ``info["final_obs"]`` (object array, shape (n,)) and
+      ``info["final_info"]`` (a dict of arrays of shape (n,), with ``_key`` masks) the finished ones'.
+    - ``NEXT_STEP``: a step returns the finished episodes' observations and step info; the next step
+      resets them (reward 0, not terminated) and ignores their actions.
+    - ``DISABLED``: the caller resets finished envs with ``reset(options={"reset_mask": mask})``;
+      stepping one that was not reset raises ``RuntimeError``.
     """
 
     metadata = {"render_modes": ["rgb_array"], "autoreset_mode": AutoresetMode.SAME_STEP}
     make_task: Callable[..., GaitTask]
+    env_class: type[GaitEnv] = GaitEnv
 
-    def __init__(self, num_envs: int = 1, max_episode_steps: int | None = None, render_mode: str | None = None, **kwargs: Any):
-        if int(num_envs) != num_envs or num_envs < 1:
+    def __init__(
+        self,
+        num_envs: int = 1,
+        max_episode_steps: int | None = None,
+        render_mode: str | None = None,
+        autoreset_mode: AutoresetMode | str = AutoresetMode.SAME_STEP,
+        **kwargs: Any,
+    ):
+        if isinstance(num_envs, bool) or int(num_envs) != num_envs or num_envs < 1:
             raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}")
         if max_episode_steps is not None and max_episode_steps < 1:
             raise ValueError("max_episode_steps must be >= 1")
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode must be one of {self.metadata['render_modes']}, got {render_mode!r}")
+        self.autoreset_mode = _autoreset_mode(autoreset_mode)
+        self.metadata = {**type(self).metadata, "autoreset_mode": self.autoreset_mode}
         self.num_envs = int(num_envs)
         self.max_episode_steps = max_episode_steps  # every episode lasts one step, within any limit
         self.task = type(self).make_task(**kwargs)
@@ -116,6 +134,10 @@ class GaitVectorEnv(VectorEnv):
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self._rngs = [np.random.default_rng() for _ in range(self.num_envs)]
         self._contexts = np.tile(self.task.ranges.nominal, (self.num_envs, 1))
+        self._done = np.zeros(self.num_envs, dtype=bool)  # finished, not reset yet (NEXT_STEP, DISABLED)
+        self._last_actions: np.ndarray | None = None
+        self._last_velocity = np.full(self.num_envs, np.nan)
+        self._last_contexts = self._contexts.copy()
 
     @property
     def contexts(self) -> np.ndarray:
@@ -123,22 +145,101 @@ class GaitVectorEnv(VectorEnv):
         return self._contexts.copy()
 
     def reset(self, *, seed: int | list[int] | None = None, options: dict | None = None) -> tuple[np.ndarray, dict]:
+        mask = np.ones(self.num_envs, dtype=bool)
+        if options is not None and "reset_mask" in options:
+            mask = np.asarray(options["reset_mask"])
+            if mask.shape != (self.num_envs,) or mask.dtype != np.bool_ or not mask.any():
+                raise ValueError(f"options['reset_mask'] must be a bool array of shape ({self.num_envs},) with a True value")
         if seed is not None:
-            seeds = seed if isinstance(seed, (list, tuple)) else [seed + i for i in range(self.num_envs)]
-            self._rngs = [gym.utils.seeding.np_random(s)[0] for s in seeds]
+            seeds = list(seed) if isinstance(seed, (list, tuple)) else [seed + i for i in range(self.num_envs)]
+            if len(seeds) != self.num_envs:
+                raise ValueError(f"reset needs {self.num_envs} seeds, got {len(seeds)}")
+            for i in np.flatnonzero(mask):
+                self._rngs[i] = gym.utils.seeding.np_random(seeds[i])[0]
             self.np_random = self._rngs[0]
-        self._contexts = np.stack([self.task.ranges.draw(r) for r in self._rngs])
+        self._redraw(mask)
+        self._done[mask] = False
         return self._contexts.astype(np.float32), {}
+
+    def _redraw(self, mask: np.ndarray) -> None:
+        for i in np.flatnonzero(mask):
+            self._contexts[i] = self.task.ranges.draw(self._rngs[i])
 
     def step(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict]:
         actions = np.asarray(actions)
         if actions.shape != (self.num_envs, self.task.dim):
             raise ValueError(f"actions must have shape {(self.num_envs, self.task.dim)}, got {actions.shape}")
-        res = self.task.evaluate(actions, self._contexts)
-        final = self._contexts.astype(np.float32)
-        self._contexts = np.stack([self.task.ranges.draw(r) for r in self._rngs])
-        info = res.info()
-        info["final_obs"] = np.array(list(final), dtype=object)
-        info["_final_obs"] = np.ones(self.num_envs, dtype=bool)
-        done = np.ones(self.num_envs, dtype=bool)
-        return self._contexts.astype(np.float32), res.reward.astype(np.float64), done, np.zeros(self.num_envs, dtype=bool), info
+        n = self.num_envs
+        if self.autoreset_mode == AutoresetMode.DISABLED and self._done.any():
+            raise RuntimeError(
+                f"envs {np.flatnonzero(self._done).tolist()} finished: reset them with reset(options={{'reset_mask': mask}})"
+            )
+        run = ~self._done if self.autoreset_mode == AutoresetMode.NEXT_STEP else np.ones(n, dtype=bool)
+        rewards = np.zeros(n)
+        terminated = np.zeros(n, dtype=bool)
+        info: dict[str, Any] = {}
+        if run.any():
+            a = self.task.space.check_actions(actions[run])
+            res = self.task.evaluate(a, self._contexts[run])
+            rewards[run] = res.reward
+            terminated[run] = True
+            step_info = _masked(res.info(), run)
+            if self._last_actions is None:
+                self._last_actions = np.zeros((n, self.task.dim))
+            self._last_actions[run] = a
+            self._last_velocity[run] = res.velocity
+            self._last_contexts[run] = self._contexts[run]
+        if self.autoreset_mode == AutoresetMode.SAME_STEP:
+            final = self._contexts.astype(np.float32)
+            self._redraw(run)
+            final_obs = np.empty(n, dtype=object)
+            for i in range(n):
+                final_obs[i] = final[i]
+            info = {"final_obs": final_obs, "_final_obs": run.copy(), "final_info": step_info, "_final_info": run.copy()}
+        else:
+            reset = self._done.copy()
+            if reset.any():  # NEXT_STEP: the finished envs start their next episode now
+                self._redraw(reset)
+            if run.any():
+                info = step_info
+            self._done = run.copy()
+        # as TimeLimit flags a single env: with max_episode_steps=1 (the registration) the one step is also the limit
+        truncated = terminated & (self.max_episode_steps == 1)
+        return self._contexts.astype(np.float32), rewards, terminated, truncated, info
+
+    def render(self) -> tuple[np.ndarray, ...] | None:
+        """One frame per env of its last gait (``render_mode="rgb_array"``), as ``SyncVectorEnv`` returns."""
+        if self.render_mode is None:
+            gym.logger.warn("render() called without render_mode; pass render_mode='rgb_array' to make_vec")
+            return None
+        env = self.env_class.__new__(self.env_class)  # a single env of this task, to draw with
+        GaitEnv.__init__(env, self.task, "rgb_array")
+        frames = []
+        for i in range(self.num_envs):
+            env._context = self._last_contexts[i]
+            env._last = None if self._last_actions is None else (self._last_actions[i], float(self._last_velocity[i]))
+            frames.append(env.render())
+        return tuple(frames)
+
+
+def _autoreset_mode(mode: AutoresetMode | str) -> AutoresetMode:
+    """An ``AutoresetMode``, its value (``"SameStep"``) or its name in any case (``"same_step"``)."""
+    if isinstance(mode, AutoresetMode):
+        return mode
+    key = str(mode).replace("_", "").lower()
+    for m in AutoresetMode:
+        if key in (m.value.lower(), m.name.replace("_", "").lower()):
+            return m
+    raise ValueError(f"autoreset_mode must be one of {[m.value for m in AutoresetMode]}, got {mode!r}")
+
+
+def _masked(info: dict[str, np.ndarray], mask: np.ndarray) -> dict[str, np.ndarray]:
+    """Per-env info arrays of the envs in ``mask`` laid out as Gymnasium's vector envs do: arrays of shape
+    (num_envs,) with zeros elsewhere, each with its ``_key`` mask."""
+    out: dict[str, np.ndarray] = {}
+    for key, values in info.items():
+        full = np.zeros(mask.shape[0], dtype=values.dtype)
+        full[mask] = values
+        out[key] = full
+        out["_" + key] = mask.copy()
+    return out
