@@ -3,6 +3,7 @@
     python train.py                      # default: PPO on crawler_env/DiscreteGait-v0, a few minutes
     python train.py --algo cma --timesteps 4096 --out runs/cma
     python train.py --env-kwargs '{"slope_range": [0, 0.05]}' --out runs/slope
+    python train.py sweep --grid '{"seed": [0, 1, 2, 3]}' --out runs/sweep   # on Ray Tune (train.py sweep -h)
 
 Writes into --out: model.zip (model.npy for cma/random), metrics.json, gait.json, report.png, gait.gif,
 curve.json, checkpoints/ (with manifest.json) and tensorboard/; prints a summary table.
@@ -10,33 +11,14 @@ curve.json, checkpoints/ (with manifest.json) and tensorboard/; prints a summary
 
 from __future__ import annotations
 
-import argparse
-import dataclasses
-import json
 import sys
 from pathlib import Path
 
-from agents.hyperparams import ALGORITHMS
-from agents.training import TrainOptions, train
+from agents.training import TrainOptions, parse_options, train
 
 
 def parse_args(argv: list[str] | None = None) -> TrainOptions:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    for f in dataclasses.fields(TrainOptions):
-        flag = "--" + f.name.replace("_", "-")
-        doc = f.metadata["help"]
-        if f.type in ("bool", bool):
-            parser.add_argument(flag, action=argparse.BooleanOptionalAction, default=f.default, help=doc)
-        elif f.name == "env_kwargs":
-            parser.add_argument(flag, type=json.loads, default={}, help=doc + " (JSON object)")
-        elif f.name == "algo":
-            parser.add_argument(flag, choices=ALGORITHMS, default=f.default, help=doc)
-        else:
-            parser.add_argument(flag, type=type(f.default), default=f.default, help=doc + " (default: %(default)s)")
-    ns = parser.parse_args(argv)
-    if not isinstance(ns.env_kwargs, dict):
-        parser.error("--env-kwargs must be a JSON object")
-    return TrainOptions(**vars(ns))
+    return parse_options(argv, description=__doc__)
 
 
 def summary(metrics: dict) -> str:
@@ -64,6 +46,11 @@ def summary(metrics: dict) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    if argv[:1] == ["sweep"]:  # train.py sweep ...: many runs on Ray Tune (agents.sweep)
+        from agents.sweep import main as sweep_main
+
+        return sweep_main(argv[1:])
     try:
         opts = parse_args(argv)
         metrics = train(opts)

@@ -9,6 +9,7 @@ against. On ``DiscreteControl-v0`` they optimise the gait held fixed period afte
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import gymnasium as gym
@@ -26,12 +27,17 @@ class _Baseline:
     env_kwargs: dict | None = None
     seed: int = 0
     context: np.ndarray | None = None  # [slope, friction_scale, mass_scale] to optimise at; None: the nominal one
+    # scores a population (actions (B, d), contexts (B, 3)) -> rewards (B,); None: this process, one batched
+    # solve; agents.distributed.RayPopulationScorer: sub-batches on Ray actors, the same rewards
+    scorer: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None
     best_action: np.ndarray | None = None
     best_reward: float = -np.inf
     curve: list[tuple[int, float, float]] = field(default_factory=list)  # (evaluations, best reward, seconds)
 
     def _evaluate(self, actions: np.ndarray) -> np.ndarray:
         ctx = self._task.ranges.nominal if self.context is None else np.asarray(self.context, dtype=float)
+        if self.scorer is not None:
+            return np.asarray(self.scorer(actions, np.tile(ctx, (len(actions), 1))), dtype=float)
         return self._task.evaluate(actions, ctx).reward
 
     def _record(self, actions: np.ndarray, rewards: np.ndarray, evals: int, t0: float) -> None:

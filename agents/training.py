@@ -9,7 +9,7 @@ import logging
 import platform
 import shutil
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
@@ -75,6 +75,28 @@ class TrainOptions:
         if self.context_budget < 0:
             raise ValueError(f"--context-budget must be >= 0, got {self.context_budget}")
         gym.make(self.env, **self.env_kwargs).close()  # bad env keywords raise here, naming the valid ones
+
+
+def parse_options(argv: list[str] | None = None, description: str | None = None, prog: str | None = None) -> TrainOptions:
+    """``TrainOptions`` from command-line arguments: one flag per field, its help the field's metadata."""
+    import argparse
+
+    parser = argparse.ArgumentParser(prog=prog, description=description, formatter_class=argparse.RawDescriptionHelpFormatter)
+    for f in fields(TrainOptions):
+        flag = "--" + f.name.replace("_", "-")
+        doc = f.metadata["help"]
+        if f.type in ("bool", bool):
+            parser.add_argument(flag, action=argparse.BooleanOptionalAction, default=f.default, help=doc)
+        elif f.name == "env_kwargs":
+            parser.add_argument(flag, type=json.loads, default={}, help=doc + " (JSON object)")
+        elif f.name == "algo":
+            parser.add_argument(flag, choices=ALGORITHMS, default=f.default, help=doc)
+        else:
+            parser.add_argument(flag, type=type(f.default), default=f.default, help=doc + " (default: %(default)s)")
+    ns = parser.parse_args(argv)
+    if not isinstance(ns.env_kwargs, dict):
+        parser.error("--env-kwargs must be a JSON object")
+    return TrainOptions(**vars(ns))
 
 
 METRICS_FORMAT = "crawler_env.metrics/1"
@@ -394,4 +416,4 @@ def _gait_json(opts: TrainOptions, learned: GaitReport, env) -> dict[str, Any]:
     return gait_record(opts.env, opts.env_kwargs, env.task, learned.action, env.context, learned.velocity_range)
 
 
-__all__ = ["TrainOptions", "train", "ALGORITHMS"]
+__all__ = ["TrainOptions", "train", "parse_options", "ALGORITHMS"]

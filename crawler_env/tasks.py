@@ -14,7 +14,7 @@ as Gymnasium's ``MujocoEnv.do_simulation`` is the door to MuJoCo. Nothing here i
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, fields, is_dataclass
 from typing import Protocol, runtime_checkable
 
 import numpy as np
@@ -253,7 +253,11 @@ class GaitTask:
         unknown = sorted(set(settings) - set(_SETTINGS))
         if unknown:
             known = ["slope_range", "friction_scale_range", "mass_scale_range", *_SETTINGS]
-            raise TypeError(f"unknown keyword(s) {unknown}: besides the gait space's, the task takes {known}")
+            own = [f.name for f in fields(space)] if is_dataclass(space) else []
+            more = f" (and {unknown[1:]})" if len(unknown) > 1 else ""
+            # Python's own wording first: wrappers (TorchRL's GymEnv) recognise it and retry without the keyword
+            valid = f"valid keywords: the gait space's {own}, the task's {known}"
+            raise TypeError(f"got an unexpected keyword argument {unknown[0]!r}{more}; {valid}")
         return cls(space, ContextRanges(slope_range, friction_scale_range, mass_scale_range), **settings)
 
     @property

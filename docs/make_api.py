@@ -41,6 +41,9 @@ MODULES = [
     "agents.animation",
     "agents.report",
     "agents.zoo",
+    "agents.sweep",
+    "agents.distributed",
+    "agents.policies",
 ]
 OUT = Path(__file__).with_name("api.md")
 

@@ -46,7 +46,7 @@ def test_a_run_that_fails_before_training_leaves_nothing(tmp_path, bad, capsys):
     assert err.startswith("error: ") and "Traceback" not in err
     assert not out.exists()
     if "stroke_lenght" in str(bad):
-        assert "stroke" in err and "unknown keyword" in err  # the valid keywords are listed
+        assert "unexpected keyword argument 'stroke_lenght'" in err and "'rest_length'" in err  # the valid ones listed
     assert train.main(["--out", str(out), "--algo", "cma", "--timesteps", "32", "--no-progress-bar"]) == 0
 
 

@@ -141,3 +141,25 @@ def test_record_video_writes_episodes(env_id, tmp_path):
     env.reset(seed=1)
     env.close()
     assert (tmp_path / "rl-video-episode-0.mp4").stat().st_size > 1000
+
+
+@pytest.mark.parametrize("mode", ["same_step", "disabled"])
+def test_torchrl_wraps_the_native_vector_env(mode):
+    pytest.importorskip("torchrl")
+    from torchrl.envs import GymWrapper
+
+    env = GymWrapper(gym.make_vec("crawler_env/DiscreteGait-v0", 4, autoreset_mode=mode, n_steps=64))
+    td = env.rollout(3, break_when_any_done=False)
+    assert tuple(td.batch_size) == (4, 3) and td["next", "done"].all()
+    assert tuple(td["next", "reward"].shape) == (4, 3, 1) and bool(td["next", "reward"].isfinite().all())
+
+
+def test_torchrl_gym_env_with_sub_processes():
+    pytest.importorskip("torchrl")
+    from torchrl.envs import GymEnv
+
+    # spawned workers never imported crawler_env: the module:id form (bare ids raise NamespaceNotFound there)
+    env = GymEnv("crawler_env:crawler_env/DiscreteControl-v0", num_envs=2)
+    td = env.rollout(3)
+    assert tuple(td.batch_size) == (2, 3) and bool(td["next", "reward"].isfinite().all())
+    env.close()
