@@ -35,6 +35,11 @@ def summary(metrics: dict) -> str:
         f"({len(chk['v0'])} initial states)",
         *([f"closed loop: {metrics['closed_loop_check']['verdict']}"] if metrics.get("closed_loop_check") else []),
         *(
+            [f"closed loop's slowest regime: {frac_cl:.3f} of CMA-ES's best fixed gait"]
+            if (frac_cl := metrics.get("closed_loop_fraction_of_cma")) is not None
+            else []
+        ),
+        *(
             [f"held-out contexts: normalised score mean {ctx['mean_score']:.3f}, worst {ctx['worst_score']:.3f}"]
             if (ctx := metrics.get("contextual"))
             else []

@@ -38,6 +38,13 @@ def write_gait_gif(path: Path, sampled, v0: float, title: str, periods: int = 2,
         xs = x0 + pts[k] * scale
         y = h // 2
         d.line([(margin // 2, y + 14), (w - margin // 2, y + 14)], fill=(120, 120, 120), width=2)  # the ground
+        # ground marks fixed in the world slide back as the crawler advances: the motion is visible
+        step = 10 ** np.floor(np.log10(span / 4))
+        first = np.ceil((float(pts.min()) - span + traj.position[i]) / step) * step
+        for mark in np.arange(first, first + 3 * span, step):
+            gx = x0 + (mark - traj.position[i]) * scale
+            if margin // 2 <= gx <= w - margin // 2:
+                d.line([(gx, y + 14), (gx - 4, y + 22)], fill=(120, 120, 120), width=1)
         d.line([(float(xs.min()), y), (float(xs.max()), y)], fill=(40, 90, 200), width=3)
         stuck = traj.stuck[i] if traj.stuck.shape[1] == xs.size else np.zeros(xs.size, bool)
         r = 7 if xs.size <= 12 else 3

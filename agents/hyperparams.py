@@ -9,6 +9,16 @@ SB3_ALGORITHMS = ("ppo", "sac", "td3")
 RUN_DEFAULTS = {"n_timesteps": 16_384, "n_envs": 16}
 """The default budget and vector width of train.py (its TrainOptions), also written into the zoo's files."""
 
+ENV_TIMESTEPS = {"crawler_env/DiscreteControl-v0": 65_536}
+"""Envs whose default budget differs: the closed loop's policy needs 4x the default's periods to
+reach 0.95 of the best fixed gait (benchmarks/RESULTS.md)."""
+
+
+def default_timesteps(env_id: str) -> int:
+    """train.py's default budget (gait evaluations = env steps) on ``env_id``."""
+    return ENV_TIMESTEPS.get(env_id, RUN_DEFAULTS["n_timesteps"])
+
+
 # SAC and TD3 share one off-policy setting (hyperparams_for hands out deep copies)
 _OFF_POLICY: dict[str, Any] = dict(
     learning_rate=1e-3,
@@ -43,12 +53,15 @@ _DISCRETE_GAIT: dict[str, dict[str, Any]] = {
 
 HYPERPARAMS: dict[str, dict[str, dict[str, Any]]] = {
     "crawler_env/DiscreteGait-v0": _DISCRETE_GAIT,
-    "crawler_env/ContinuousGait-v0": _DISCRETE_GAIT,
+    # 4 wave parameters, a smooth landscape: PPO's mean moves too slowly at 1e-3 (0.82 of CMA-ES at 16384
+    # evaluations); at 3e-3 it reaches 0.997-1.007 over seeds 0-2, above random search (benchmarks/RESULTS.md)
+    "crawler_env/ContinuousGait-v0": {**_DISCRETE_GAIT, "ppo": dict(_DISCRETE_GAIT["ppo"], learning_rate=3e-3)},
     "crawler_env/DiscreteControl-v0": {
         **_DISCRETE_GAIT,
-        "ppo": dict(
-            n_steps=64, batch_size=128, n_epochs=10, gamma=0.9, learning_rate=3e-4, policy_kwargs=dict(net_arch=[64, 64])
-        ),
+        # greedy per period (gamma 0) with the gait envs' settings: the closed loop's policy reaches 0.949 of
+        # the best fixed gait from every initial state at 65536 periods, against 0.108 with gamma 0.9, lr 3e-4
+        # at 16384 (benchmarks/RESULTS.md): a period's start velocity barely changes the best gait for it
+        "ppo": _DISCRETE_GAIT["ppo"],
         "sac": dict(_DISCRETE_GAIT["sac"], gamma=0.9),
         "td3": dict(_DISCRETE_GAIT["td3"], gamma=0.9),
     },

@@ -25,10 +25,10 @@ class RangeScaler(BaseFeaturesExtractor):
             raise ValueError(f"RangeScaler needs low <= high of shape {observation_space.shape}, got {lo}, {hi}")
         half = np.where(hi > lo, 0.5 * (hi - lo), 1.0)
         self.register_buffer("centre", torch.as_tensor(0.5 * (lo + hi), dtype=torch.float32))
-        self.register_buffer("half", torch.as_tensor(half, dtype=torch.float32))
+        self.register_buffer("half_width", torch.as_tensor(half, dtype=torch.float32))
 
     def forward(self, observations: torch.Tensor) -> torch.Tensor:
-        return (observations.flatten(1) - self.centre) / self.half
+        return (observations.flatten(1) - self.centre) / self.half_width
 
 
 def observation_ranges(env: gym.Env) -> tuple[list[float], list[float]]:

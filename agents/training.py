@@ -22,7 +22,7 @@ from .baselines import CMAESBaseline, RandomSearchBaseline
 from .contexts import closed_loop_from_rest
 from .evaluation import GaitReport, evaluate_gait
 from .gait_file import gait_record
-from .hyperparams import ALGORITHMS, RUN_DEFAULTS, hyperparams_for, sb3_kwargs
+from .hyperparams import ALGORITHMS, RUN_DEFAULTS, default_timesteps, hyperparams_for, sb3_kwargs
 from .outputs import CheckpointManifest, atomic_path, finite_json, write_json
 from .vec_env import make_sb3_env
 
@@ -37,7 +37,10 @@ class TrainOptions:
 
     env: str = field(default="crawler_env/DiscreteGait-v0", metadata={"help": "registered env id"})
     algo: str = field(default="ppo", metadata={"help": "algorithm: ppo, sac, td3 (stable-baselines3), cma or random"})
-    timesteps: int = field(default=RUN_DEFAULTS["n_timesteps"], metadata={"help": "gait evaluations (env steps) to spend"})
+    timesteps: int = field(
+        default=0,
+        metadata={"help": "gait evaluations (env steps) to spend; 0: the env's default (16384; 65536 on DiscreteControl-v0)"},
+    )
     seed: int = field(default=0, metadata={"help": "seed of the env, the algorithm and torch"})
     n_envs: int = field(
         default=RUN_DEFAULTS["n_envs"], metadata={"help": "parallel envs (one batched solve per step with a native vector env)"}
@@ -68,8 +71,10 @@ class TrainOptions:
             ids = sorted(i for i in gym.registry if i.startswith("crawler_env/"))
             raise ValueError(f"unknown env {self.env!r}; choose one of {ids}")
         hyperparams_for(self.env, self.algo)
-        if self.timesteps < 1 or self.n_envs < 1 or self.eval_freq < 1 or self.checkpoint_freq < 1:
-            raise ValueError("timesteps, n_envs, eval_freq and checkpoint_freq must be positive")
+        if self.timesteps < 0 or self.n_envs < 1 or self.eval_freq < 1 or self.checkpoint_freq < 1:
+            raise ValueError("n_envs, eval_freq and checkpoint_freq must be positive, timesteps >= 0 (0: the env's default)")
+        if self.timesteps == 0:  # resolved here, so metrics.json and every baseline see the budget actually spent
+            self.timesteps = default_timesteps(self.env)
         if not 0 <= self.seed < 2**31:
             raise ValueError(f"--seed must be in [0, 2**31), got {self.seed}")
         if self.context_budget < 0:
@@ -222,6 +227,21 @@ def _tensorboard_dir(opts: TrainOptions, out: Path) -> Path | None:
     return out / "tensorboard"
 
 
+def _with_observation_scaling(opts: TrainOptions, kwargs: dict[str, Any]) -> dict[str, Any]:
+    """Where the observations vary (context ranges, the closed loop's velocity), the policy reads them
+    scaled by their ranges (``agents.policies.RangeScaler``), unless the hyperparameters name an extractor."""
+    from .policies import RangeScaler, observation_ranges
+
+    env = gym.make(opts.env, **opts.env_kwargs)
+    pk = dict(kwargs.get("policy_kwargs", {}))
+    varies = env.unwrapped.task.ranges.randomised or env.observation_space.shape[0] > 3
+    if varies and "features_extractor_class" not in pk:
+        low, high = observation_ranges(env)
+        pk.update(features_extractor_class=RangeScaler, features_extractor_kwargs={"low": low, "high": high})
+        kwargs = {**kwargs, "policy_kwargs": pk}
+    return kwargs
+
+
 def train_sb3(opts: TrainOptions, out: Path):
     """Train (or resume) an SB3 model; returns (model, learning curve)."""
     import torch
@@ -239,7 +259,7 @@ def train_sb3(opts: TrainOptions, out: Path):
         raise FileNotFoundError(f"--resume: no loadable checkpoint listed in {manifest.path}")
     tb = _tensorboard_dir(opts, out)
     if model is None:
-        kwargs = sb3_kwargs(hyperparams_for(opts.env, opts.algo), venv.action_space.shape[0])
+        kwargs = _with_observation_scaling(opts, sb3_kwargs(hyperparams_for(opts.env, opts.algo), venv.action_space.shape[0]))
         model = cls("MlpPolicy", venv, seed=opts.seed, verbose=0, tensorboard_log=str(tb) if tb else None, **kwargs)
         state = []
     elif tb:
@@ -388,6 +408,10 @@ def _metrics(opts: TrainOptions, learned: GaitReport, baselines: dict, curve, se
             "action": learned.action.tolist(),
         },
         "fraction_of_cma": None if not cma else learned.guaranteed_velocity / cma,
+        # the closed loop's slowest regime against CMA-ES's best fixed gait (the closed-loop target)
+        "closed_loop_fraction_of_cma": (
+            None if not cma or learned.closed_loop is None else float(np.nanmin(learned.closed_loop.average_velocity)) / cma
+        ),
         "hyperparameters": {
             name: _jsonable(hyperparams_for(opts.env, name)) for name in [opts.algo, *(b for b in baselines if b != opts.algo)]
         },

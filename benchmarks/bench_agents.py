@@ -1,6 +1,9 @@
 """PPO, SAC and TD3 against CMA-ES and random search at equal gait-evaluation budgets.
 
     python benchmarks/bench_agents.py [--timesteps 16384] [--algos ppo sac td3] [--out runs/bench_agents]
+    python benchmarks/bench_agents.py --env crawler_env/ContinuousGait-v0 --algos ppo
+    python benchmarks/bench_agents.py --algos ppo --timesteps 262144 --no-baselines \
+        --env-kwargs '{"slope_range": [0, 0.2], "friction_scale_range": [0.7, 1.3]}' --context-budget 4096
 
 Each RL run is ``train.py``'s pipeline (with its own CMA-ES and random-search runs at the same
 budget); prints the final guaranteed velocities, the fraction of CMA-ES, the convergence
@@ -18,7 +21,11 @@ from agents.training import TrainOptions, train
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser()
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--env", default="crawler_env/DiscreteGait-v0")
+    ap.add_argument("--env-kwargs", type=json.loads, default={})
+    ap.add_argument("--context-budget", type=int, default=512, help="CMA-ES evaluations per held-out context")
+    ap.add_argument("--baselines", action=argparse.BooleanOptionalAction, default=True)
     ap.add_argument("--timesteps", type=int, default=16_384)
     ap.add_argument("--algos", nargs="+", default=["ppo", "sac", "td3"])
     ap.add_argument("--n-envs", type=int, default=16)
@@ -29,6 +36,9 @@ def main() -> None:
     curves = {}
     for algo in args.algos:
         opts = TrainOptions(
+            env=args.env,
+            env_kwargs=args.env_kwargs,
+            context_budget=args.context_budget,
             algo=algo,
             timesteps=args.timesteps,
             n_envs=args.n_envs,
@@ -37,9 +47,15 @@ def main() -> None:
             force=True,
             progress_bar=False,
             eval_freq=max(256, args.timesteps // 16),
-            baselines=(algo == args.algos[0]),
+            baselines=args.baselines and algo == args.algos[0],
         )
         m = train(opts)
+        if m["contextual"]:
+            c = m["contextual"]
+            print(
+                f"{algo}: held-out contexts (CMA-ES {c['budget']} evaluations each): normalised score mean "
+                f"{c['mean_score']:.3f}, worst {c['worst_score']:.3f}, beats the blind gait everywhere: {c['beats_blind']}"
+            )
         rows.append(
             (
                 algo,
@@ -52,10 +68,11 @@ def main() -> None:
         for name, b in m["baselines"].items():
             rows.append((name, b["guaranteed_velocity"], b["seconds"], None))
             curves[name] = b["curve"]
-    cma = next(v for n, v, _, _ in rows if n == "cma")
+    cma = next((v for n, v, _, _ in rows if n == "cma"), None)
     print(f"{'algo':<8}{'velocity mm/s':>15}{'of CMA-ES':>11}{'seconds':>9}  converges regardless")
     for name, v, s, ok in rows:
-        print(f"{name:<8}{1e3 * v:>15.3f}{v / cma:>11.3f}{s:>9.1f}  {'' if ok is None else ok}")
+        frac = f"{v / cma:>11.3f}" if cma else f"{'-':>11}"
+        print(f"{name:<8}{1e3 * v:>15.3f}{frac}{s:>9.1f}  {'' if ok is None else ok}")
     Path(args.out).mkdir(parents=True, exist_ok=True)
     (Path(args.out) / "curves.json").write_text(json.dumps(curves))
     import matplotlib

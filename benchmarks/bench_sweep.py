@@ -15,6 +15,7 @@ import tempfile
 import time
 from pathlib import Path
 
+from agents.hyperparams import default_timesteps
 from agents.sweep import sweep, trial_options
 from agents.training import TrainOptions, train
 
@@ -22,7 +23,7 @@ from agents.training import TrainOptions, train
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--seeds", type=int, default=8)
-    ap.add_argument("--timesteps", type=int, default=TrainOptions.timesteps)
+    ap.add_argument("--timesteps", type=int, default=default_timesteps("crawler_env/DiscreteGait-v0"))
     args = ap.parse_args()
     base = TrainOptions(timesteps=args.timesteps, progress_bar=False)
     grid = {"seed": list(range(args.seeds))}

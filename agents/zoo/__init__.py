@@ -14,7 +14,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from ..hyperparams import HYPERPARAMS, RUN_DEFAULTS, SB3_ALGORITHMS
+from ..hyperparams import HYPERPARAMS, RUN_DEFAULTS, SB3_ALGORITHMS, default_timesteps
 
 FOLDER = Path(__file__).parent
 
@@ -22,7 +22,7 @@ FOLDER = Path(__file__).parent
 def zoo_entry(env_id: str, algo: str) -> dict[str, Any]:
     """One env's hyperparameters for ``algo`` as the zoo reads them (``policy_kwargs`` as a Python string)."""
     hp = dict(HYPERPARAMS[env_id][algo])
-    entry: dict[str, Any] = {"n_timesteps": RUN_DEFAULTS["n_timesteps"], "n_envs": RUN_DEFAULTS["n_envs"], "policy": "MlpPolicy"}
+    entry: dict[str, Any] = {"n_timesteps": default_timesteps(env_id), "n_envs": RUN_DEFAULTS["n_envs"], "policy": "MlpPolicy"}
     if "policy_kwargs" in hp:
         pk = hp.pop("policy_kwargs")
         hp["policy_kwargs"] = "dict(" + ", ".join(f"{k}={v!r}" for k, v in pk.items()) + ")"

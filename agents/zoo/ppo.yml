@@ -21,17 +21,20 @@ crawler_env/ContinuousGait-v0:
   n_epochs: 10
   gamma: 0.0
   gae_lambda: 1.0
-  learning_rate: 0.001
+  learning_rate: 0.003
   ent_coef: 0.0
   clip_range: 0.2
   policy_kwargs: dict(net_arch=[64, 64], log_std_init=-0.5)
 crawler_env/DiscreteControl-v0:
-  n_timesteps: 16384
+  n_timesteps: 65536
   n_envs: 16
   policy: MlpPolicy
-  n_steps: 64
+  n_steps: 32
   batch_size: 128
   n_epochs: 10
-  gamma: 0.9
-  learning_rate: 0.0003
-  policy_kwargs: dict(net_arch=[64, 64])
+  gamma: 0.0
+  gae_lambda: 1.0
+  learning_rate: 0.001
+  ent_coef: 0.0
+  clip_range: 0.2
+  policy_kwargs: dict(net_arch=[64, 64], log_std_init=-0.5)

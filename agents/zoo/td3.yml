@@ -28,7 +28,7 @@ crawler_env/ContinuousGait-v0:
   noise_std: 0.2
   policy_kwargs: dict(net_arch=[64, 64])
 crawler_env/DiscreteControl-v0:
-  n_timesteps: 16384
+  n_timesteps: 65536
   n_envs: 16
   policy: MlpPolicy
   learning_rate: 0.001
