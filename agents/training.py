@@ -348,7 +348,8 @@ def _write_outputs(out: Path, opts, policy, learned: GaitReport, curve, baseline
     env.reset(seed=opts.seed)
     files = ["metrics.json", "gait.json", "report.png", "model.zip" if opts.algo in SB3_ALGOS else "model.npy"]
     files += ["gait.gif"] if opts.animation and importlib.util.find_spec("PIL") else []
-    metrics["files"] = sorted(files + [f for f in ("curve.json", "checkpoints", "tensorboard") if (out / f).exists()])
+    logs = ["tensorboard"] if _tensorboard_dir(opts, out) is not None else []  # written last, by _log_summary
+    metrics["files"] = sorted(set(files + logs + [f for f in ("curve.json", "checkpoints", "tensorboard") if (out / f).exists()]))
     with contextlib.ExitStack() as stack:
         tmp = {name: stack.enter_context(atomic_path(out / name)) for name in files}
         if opts.algo in SB3_ALGOS:
