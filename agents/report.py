@@ -29,6 +29,9 @@ def _gait_panels(ax, fig, gait) -> None:
         rest = links.mean(axis=0)
         for j in range(links.shape[1]):
             ax.plot(gait.t, 1e3 * (links[:, j] - rest[j]), color=LINK_COLOURS[j % 6], lw=1.6, label=f"link {j + 1}")
+        for j in range(links.shape[1] - 1):  # what tells nearly equal strokes apart: their difference
+            diff = 1e3 * (links[:, j + 1] - links[:, j])
+            ax.plot(gait.t, diff, color="k", lw=0.9, ls=":", label=f"link {j + 2} - link {j + 1}")
         ax.set(title="gait over one period", xlabel="t (s)", ylabel="link length - its mean (mm)")
         ax2 = ax.twinx()
         tm = 0.5 * (gait.t[1:] + gait.t[:-1])

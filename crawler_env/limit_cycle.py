@@ -259,17 +259,67 @@ class LimitCycleBatch:
         return LimitCycleBatch(**arrays, special=special)
 
 
-def _store(r: dict, g: int, item: LimitCycle) -> None:
-    """Write one LimitCycle into the working arrays of a batch (and keep it whole)."""
-    r["alpha"][g], r["beta"][g], r["unique"][g] = item.alpha, item.beta, item.unique
-    r["average_velocity"][g] = item.average_velocity
-    r["velocity_low"][g], r["velocity_high"][g] = item.velocity_range
-    r["derivative"][g], r["residual"][g], r["periods"][g] = item.derivative, item.residual, item.periods
-    r["converged"][g], r["n_steps"][g], r["monotone"][g] = item.converged, item.n_steps, item.monotone
-    r["v_minus"][g], r["v_plus"][g] = item.bounds
-    r["message"][g] = item.message
-    r["status"][g] = STATUS_OK if item.converged else STATUS_PERIODS
-    r["special"][g] = item
+@dataclass
+class _BatchArrays:
+    """The arrays of a ``LimitCycleBatch`` while the solvers fill them (field names equal the batch's);
+    ``build`` makes the batch, once."""
+
+    alpha: np.ndarray
+    beta: np.ndarray
+    unique: np.ndarray
+    average_velocity: np.ndarray
+    velocity_low: np.ndarray
+    velocity_high: np.ndarray
+    derivative: np.ndarray
+    residual: np.ndarray
+    periods: np.ndarray
+    converged: np.ndarray
+    v_minus: np.ndarray
+    v_plus: np.ndarray
+    n_steps: np.ndarray
+    monotone: np.ndarray
+    message: np.ndarray
+    status: np.ndarray
+    special: dict[int, LimitCycle] = field(default_factory=dict)
+
+    @classmethod
+    def start(cls, sampled: SampledCrawler, lo: np.ndarray, hi: np.ndarray) -> _BatchArrays:
+        """Every gait without an attractor until a solver says otherwise."""
+        G = sampled.n_gaits
+        nan = lambda: np.full(G, np.nan)  # noqa: E731
+        return cls(
+            alpha=nan(),
+            beta=nan(),
+            unique=np.zeros(G, dtype=bool),
+            average_velocity=nan(),
+            velocity_low=nan(),
+            velocity_high=nan(),
+            derivative=nan(),
+            residual=np.full(G, np.inf),
+            periods=np.zeros(G, dtype=np.int64),
+            converged=np.zeros(G, dtype=bool),
+            v_minus=lo,
+            v_plus=hi,
+            n_steps=np.full(G, sampled.n_steps, dtype=np.int64),
+            monotone=sampled.monotone.copy(),
+            message=np.full(G, _NO_ATTRACTOR, dtype=object),
+            status=np.full(G, STATUS_NO_ATTRACTOR, dtype=np.int64),
+        )
+
+    def store(self, g: int, item: LimitCycle) -> None:
+        """Write one ``LimitCycle`` into the arrays (and keep it whole)."""
+        self.alpha[g], self.beta[g], self.unique[g] = item.alpha, item.beta, item.unique
+        self.average_velocity[g] = item.average_velocity
+        self.velocity_low[g], self.velocity_high[g] = item.velocity_range
+        self.derivative[g], self.residual[g], self.periods[g] = item.derivative, item.residual, item.periods
+        self.converged[g], self.n_steps[g], self.monotone[g] = item.converged, item.n_steps, item.monotone
+        self.v_minus[g], self.v_plus[g] = item.bounds
+        self.message[g] = item.message
+        self.status[g] = STATUS_OK if item.converged else STATUS_PERIODS
+        self.special[g] = item
+
+    def build(self) -> LimitCycleBatch:
+        return LimitCycleBatch(**{f.name: getattr(self, f.name) for f in fields(self)})
 
 
 def limit_cycles(
@@ -309,35 +359,20 @@ def limit_cycles(
     lo, hi = sampled.dissipation_bounds(strict)
     scale = sampled.velocity_scale
     G = sampled.n_gaits
-    nan = np.full(G, np.nan)
-    r: dict = {name: nan.copy() for name in ("alpha", "beta", "average_velocity", "velocity_low", "velocity_high", "derivative")}
-    r.update(
-        unique=np.zeros(G, dtype=bool),
-        residual=np.full(G, np.inf),
-        periods=np.zeros(G, dtype=np.int64),
-        converged=np.zeros(G, dtype=bool),
-        v_minus=lo,
-        v_plus=hi,
-        n_steps=np.full(G, sampled.n_steps, dtype=np.int64),
-        monotone=sampled.monotone.copy(),
-        message=np.full(G, _NO_ATTRACTOR, dtype=object),
-        status=np.full(G, STATUS_NO_ATTRACTOR, dtype=np.int64),
-        special={},
-    )
+    r = _BatchArrays.start(sampled, lo, hi)
     valid = np.isfinite(lo) & np.isfinite(hi)
-    idx = np.flatnonzero(r["monotone"] & valid)
+    idx = np.flatnonzero(r.monotone & valid)
     if resample is None and not isinstance(crawler, SampledCrawler):
         sources = [crawler] if isinstance(crawler, (DiscreteCrawler, ContinuousCrawler)) else list(crawler)
         resample = lambda g, n: sources[g].sample(n)  # noqa: E731
     if idx.size:
         _monotone(r, idx, _subset(sampled, idx), tol, from_rest, resample)
-    for g in np.flatnonzero(~r["monotone"] & valid):
-        _store(r, int(g), _non_monotone(sampled.select([g]), float(lo[g]), float(hi[g]), float(scale[g]), tol))
-    batch = LimitCycleBatch(**r)
-    if profile:
-        special = {g: _with_profile(batch[g], sampled.select([g])) for g in range(G)}
-        batch = LimitCycleBatch(**{**r, "special": special})
-    return batch
+    for g in np.flatnonzero(~r.monotone & valid):
+        r.store(int(g), _non_monotone(sampled.select([g]), float(lo[g]), float(hi[g]), float(scale[g]), tol))
+    if profile:  # every gait kept whole, with its cycle's profile
+        plain = r.build()
+        r.special = {g: _with_profile(plain[g], sampled.select([g])) for g in range(G)}
+    return r.build()
 
 
 def _structure(p: SampledCrawler) -> tuple[int, int, int, int]:
@@ -398,10 +433,10 @@ def _blocks(n_gaits: int) -> int:
 
 
 def _monotone(
-    r: dict, idx: np.ndarray, sampled: SampledCrawler, tol: Tolerances, from_rest: bool, resample: Resampler | None
+    r: _BatchArrays, idx: np.ndarray, sampled: SampledCrawler, tol: Tolerances, from_rest: bool, resample: Resampler | None
 ) -> None:
     """Attractors of the monotone gaits ``idx`` (``sampled`` holds exactly those), into the arrays r."""
-    lo, hi = r["v_minus"][idx], r["v_plus"][idx]
+    lo, hi = r.v_minus[idx], r.v_plus[idx]
     scale = sampled.velocity_scale
     out, used, st = _run_monotone(sampled, lo, hi, scale, tol)
     n_steps = np.full(idx.size, sampled.n_steps)
@@ -416,21 +451,21 @@ def _monotone(
     a, b, dxa, dxb, da, res = out.T
     ok = (st == K.STATUS_OK) & np.isfinite(a)
     T = sampled.period
-    r["alpha"][idx], r["beta"][idx] = a, b
-    r["unique"][idx] = ok & (b - a <= tol.width * scale)
-    r["velocity_low"][idx] = np.where(ok, dxa / T, np.nan)
-    r["velocity_high"][idx] = np.where(ok, dxb / T, np.nan)
-    r["average_velocity"][idx] = r["velocity_low"][idx]
-    r["derivative"][idx], r["residual"][idx], r["periods"][idx] = da, res, used
-    r["converged"][idx], r["n_steps"][idx] = ok, n_steps
-    r["message"][idx] = np.where(ok, messages, _UNFINISHED)
-    r["status"][idx] = np.where(ok | (st != K.STATUS_OK), st, STATUS_PERIODS)
+    r.alpha[idx], r.beta[idx] = a, b
+    r.unique[idx] = ok & (b - a <= tol.width * scale)
+    r.velocity_low[idx] = np.where(ok, dxa / T, np.nan)
+    r.velocity_high[idx] = np.where(ok, dxb / T, np.nan)
+    r.average_velocity[idx] = r.velocity_low[idx]
+    r.derivative[idx], r.residual[idx], r.periods[idx] = da, res, used
+    r.converged[idx], r.n_steps[idx] = ok, n_steps
+    r.message[idx] = np.where(ok, messages, _UNFINISHED)
+    r.status[idx] = np.where(ok | (st != K.STATUS_OK), st, STATUS_PERIODS)
     if from_rest:
-        for j in np.flatnonzero(ok & ~r["unique"][idx]):
+        for j in np.flatnonzero(ok & ~r.unique[idx]):
             g = int(idx[j])
             rep = _iterate(sampled.select([j]), np.array([0.0]), tol.residual * scale[j], tol.max_periods, accelerate=True)
             if rep.converged[0]:
-                r["average_velocity"][g] = rep.average_velocity[0]
+                r.average_velocity[g] = rep.average_velocity[0]
 
 
 def _refine(g: int, n_steps: int, resample: Resampler, lo, hi, scale, tol: Tolerances, width: float):
