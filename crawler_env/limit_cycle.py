@@ -189,6 +189,42 @@ class LimitCycleBatch:
     status: np.ndarray
     special: dict[int, LimitCycle] = field(default_factory=dict)
 
+    @classmethod
+    def _unsolved(cls, sampled: SampledCrawler, lo: np.ndarray, hi: np.ndarray) -> LimitCycleBatch:
+        """The batch the solvers fill in place (its arrays): every gait without an attractor until one says otherwise."""
+        G = sampled.n_gaits
+        nan = lambda: np.full(G, np.nan)  # noqa: E731
+        return cls(
+            alpha=nan(),
+            beta=nan(),
+            unique=np.zeros(G, dtype=bool),
+            average_velocity=nan(),
+            velocity_low=nan(),
+            velocity_high=nan(),
+            derivative=nan(),
+            residual=np.full(G, np.inf),
+            periods=np.zeros(G, dtype=np.int64),
+            converged=np.zeros(G, dtype=bool),
+            v_minus=lo,
+            v_plus=hi,
+            n_steps=np.full(G, sampled.n_steps, dtype=np.int64),
+            monotone=sampled.monotone.copy(),
+            message=np.full(G, _NO_ATTRACTOR, dtype=object),
+            status=np.full(G, STATUS_NO_ATTRACTOR, dtype=np.int64),
+        )
+
+    def _store(self, g: int, item: LimitCycle) -> None:
+        """Write one ``LimitCycle`` into the arrays (and keep it whole)."""
+        self.alpha[g], self.beta[g], self.unique[g] = item.alpha, item.beta, item.unique
+        self.average_velocity[g] = item.average_velocity
+        self.velocity_low[g], self.velocity_high[g] = item.velocity_range
+        self.derivative[g], self.residual[g], self.periods[g] = item.derivative, item.residual, item.periods
+        self.converged[g], self.n_steps[g], self.monotone[g] = item.converged, item.n_steps, item.monotone
+        self.v_minus[g], self.v_plus[g] = item.bounds
+        self.message[g] = item.message
+        self.status[g] = STATUS_OK if item.converged else STATUS_PERIODS
+        self.special[g] = item
+
     def __len__(self) -> int:
         return int(self.alpha.shape[0])
 
@@ -259,69 +295,6 @@ class LimitCycleBatch:
         return LimitCycleBatch(**arrays, special=special)
 
 
-@dataclass
-class _BatchArrays:
-    """The arrays of a ``LimitCycleBatch`` while the solvers fill them (field names equal the batch's);
-    ``build`` makes the batch, once."""
-
-    alpha: np.ndarray
-    beta: np.ndarray
-    unique: np.ndarray
-    average_velocity: np.ndarray
-    velocity_low: np.ndarray
-    velocity_high: np.ndarray
-    derivative: np.ndarray
-    residual: np.ndarray
-    periods: np.ndarray
-    converged: np.ndarray
-    v_minus: np.ndarray
-    v_plus: np.ndarray
-    n_steps: np.ndarray
-    monotone: np.ndarray
-    message: np.ndarray
-    status: np.ndarray
-    special: dict[int, LimitCycle] = field(default_factory=dict)
-
-    @classmethod
-    def start(cls, sampled: SampledCrawler, lo: np.ndarray, hi: np.ndarray) -> _BatchArrays:
-        """Every gait without an attractor until a solver says otherwise."""
-        G = sampled.n_gaits
-        nan = lambda: np.full(G, np.nan)  # noqa: E731
-        return cls(
-            alpha=nan(),
-            beta=nan(),
-            unique=np.zeros(G, dtype=bool),
-            average_velocity=nan(),
-            velocity_low=nan(),
-            velocity_high=nan(),
-            derivative=nan(),
-            residual=np.full(G, np.inf),
-            periods=np.zeros(G, dtype=np.int64),
-            converged=np.zeros(G, dtype=bool),
-            v_minus=lo,
-            v_plus=hi,
-            n_steps=np.full(G, sampled.n_steps, dtype=np.int64),
-            monotone=sampled.monotone.copy(),
-            message=np.full(G, _NO_ATTRACTOR, dtype=object),
-            status=np.full(G, STATUS_NO_ATTRACTOR, dtype=np.int64),
-        )
-
-    def store(self, g: int, item: LimitCycle) -> None:
-        """Write one ``LimitCycle`` into the arrays (and keep it whole)."""
-        self.alpha[g], self.beta[g], self.unique[g] = item.alpha, item.beta, item.unique
-        self.average_velocity[g] = item.average_velocity
-        self.velocity_low[g], self.velocity_high[g] = item.velocity_range
-        self.derivative[g], self.residual[g], self.periods[g] = item.derivative, item.residual, item.periods
-        self.converged[g], self.n_steps[g], self.monotone[g] = item.converged, item.n_steps, item.monotone
-        self.v_minus[g], self.v_plus[g] = item.bounds
-        self.message[g] = item.message
-        self.status[g] = STATUS_OK if item.converged else STATUS_PERIODS
-        self.special[g] = item
-
-    def build(self) -> LimitCycleBatch:
-        return LimitCycleBatch(**{f.name: getattr(self, f.name) for f in fields(self)})
-
-
 def limit_cycles(
     crawler: CrawlerLike,
     n_steps: int = DEFAULT_STEPS,
@@ -359,7 +332,7 @@ def limit_cycles(
     lo, hi = sampled.dissipation_bounds(strict)
     scale = sampled.velocity_scale
     G = sampled.n_gaits
-    r = _BatchArrays.start(sampled, lo, hi)
+    r = LimitCycleBatch._unsolved(sampled, lo, hi)  # built once, its arrays filled in place
     valid = np.isfinite(lo) & np.isfinite(hi)
     idx = np.flatnonzero(r.monotone & valid)
     if resample is None and not isinstance(crawler, SampledCrawler):
@@ -368,11 +341,10 @@ def limit_cycles(
     if idx.size:
         _monotone(r, idx, _subset(sampled, idx), tol, from_rest, resample)
     for g in np.flatnonzero(~r.monotone & valid):
-        r.store(int(g), _non_monotone(sampled.select([g]), float(lo[g]), float(hi[g]), float(scale[g]), tol))
+        r._store(int(g), _non_monotone(sampled.select([g]), float(lo[g]), float(hi[g]), float(scale[g]), tol))
     if profile:  # every gait kept whole, with its cycle's profile
-        plain = r.build()
-        r.special = {g: _with_profile(plain[g], sampled.select([g])) for g in range(G)}
-    return r.build()
+        r.special.update({g: _with_profile(r[g], sampled.select([g])) for g in range(G)})
+    return r
 
 
 def _structure(p: SampledCrawler) -> tuple[int, int, int, int]:
@@ -433,7 +405,7 @@ def _blocks(n_gaits: int) -> int:
 
 
 def _monotone(
-    r: _BatchArrays, idx: np.ndarray, sampled: SampledCrawler, tol: Tolerances, from_rest: bool, resample: Resampler | None
+    r: LimitCycleBatch, idx: np.ndarray, sampled: SampledCrawler, tol: Tolerances, from_rest: bool, resample: Resampler | None
 ) -> None:
     """Attractors of the monotone gaits ``idx`` (``sampled`` holds exactly those), into the arrays r."""
     lo, hi = r.v_minus[idx], r.v_plus[idx]
