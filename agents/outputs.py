@@ -53,7 +53,12 @@ def write_text(path: Path, text: str) -> None:
 
 def write_json(path: Path, data: Any, indent: int | None = 2) -> None:
     """Write ``data`` as JSON to ``path`` atomically (strict JSON: NaN and infinity become null)."""
-    write_text(path, json.dumps(finite_json(data), indent=indent, allow_nan=False))
+    write_text(path, json_text(data, indent))
+
+
+def json_text(data: Any, indent: int | None = 2) -> str:
+    """``data`` as strict JSON (NaN and infinity become null)."""
+    return json.dumps(finite_json(data), indent=indent, allow_nan=False)
 
 
 def finite_json(data: Any) -> Any:

@@ -23,7 +23,7 @@ from .contexts import closed_loop_from_rest
 from .evaluation import GaitReport, evaluate_gait
 from .gait_file import gait_record
 from .hyperparams import ALGORITHMS, RUN_DEFAULTS, default_timesteps, hyperparams_for, sb3_kwargs
-from .outputs import CheckpointManifest, atomic_path, finite_json, write_json
+from .outputs import CheckpointManifest, atomic_path, json_text, write_json
 from .vec_env import make_sb3_env
 
 log = logging.getLogger(__name__)
@@ -327,25 +327,25 @@ def train(opts: TrainOptions) -> dict[str, Any]:
                 "seconds": time.perf_counter() - tb,
                 "curve": b.curve,
             }
+    env = gym.make(opts.env, **opts.env_kwargs).unwrapped
+    env.reset(seed=opts.seed)  # the context the learned gait is reported and drawn in
     contextual = None
-    if gym.make(opts.env, **opts.env_kwargs).unwrapped.task.ranges.randomised and opts.context_budget > 0:
+    if env.task.ranges.randomised and opts.context_budget > 0:
         from .contexts import contextual_evaluation
 
         contextual = contextual_evaluation(policy, opts.env, opts.env_kwargs, opts.context_budget, seed=opts.seed)
-    metrics = _metrics(opts, learned, baselines, curve, train_seconds)
+    metrics = _metrics(opts, learned, baselines, curve, train_seconds, env.task.space.velocity_unit)
     metrics["contextual"] = contextual.to_dict() if contextual else None
-    _write_outputs(out, opts, policy, learned, curve, baselines, contextual, metrics)
+    _write_outputs(out, opts, env, policy, learned, curve, baselines, contextual, metrics)
     return metrics
 
 
-def _write_outputs(out: Path, opts, policy, learned: GaitReport, curve, baselines, contextual, metrics) -> None:
+def _write_outputs(out: Path, opts, env, policy, learned: GaitReport, curve, baselines, contextual, metrics) -> None:
     """All of a run's files, each to a temporary file first: none is renamed into place unless all were
     written (a full disk leaves the previous state, not a metrics.json without its report)."""
     from .animation import write_gait_gif
     from .report import write_report
 
-    env = gym.make(opts.env, **opts.env_kwargs).unwrapped
-    env.reset(seed=opts.seed)
     files = ["metrics.json", "gait.json", "report.png", "model.zip" if opts.algo in SB3_ALGOS else "model.npy"]
     files += ["gait.gif"] if opts.animation and importlib.util.find_spec("PIL") else []
     logs = ["tensorboard"] if _tensorboard_dir(opts, out) is not None else []  # written last, by _log_summary
@@ -361,7 +361,7 @@ def _write_outputs(out: Path, opts, policy, learned: GaitReport, curve, baseline
         if "gait.gif" in tmp:
             sampled = env.task.sample(learned.action, env.context)
             write_gait_gif(tmp["gait.gif"], sampled, learned.check.alpha, opts.env.split("/")[-1])
-        tmp["metrics.json"].write_text(json.dumps(finite_json(metrics), indent=2, allow_nan=False))
+        tmp["metrics.json"].write_text(json_text(metrics))
     _log_summary(opts, out, metrics)
 
 
@@ -386,12 +386,11 @@ def _log_summary(opts: TrainOptions, out: Path, metrics: dict[str, Any]) -> None
     logger.close()
 
 
-def _metrics(opts: TrainOptions, learned: GaitReport, baselines: dict, curve, seconds: float) -> dict[str, Any]:
+def _metrics(opts: TrainOptions, learned: GaitReport, baselines: dict, curve, seconds: float, unit: float) -> dict[str, Any]:
     import stable_baselines3
     import torch
 
     cma = baselines.get("cma", {}).get("guaranteed_velocity")
-    unit = gym.make(opts.env, **opts.env_kwargs).unwrapped.task.space.velocity_unit
     return {
         "format": METRICS_FORMAT,
         "units": {

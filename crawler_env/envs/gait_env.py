@@ -135,7 +135,7 @@ class GaitVectorEnv(VectorEnv):
         self._rngs = [np.random.default_rng() for _ in range(self.num_envs)]
         self._contexts = np.tile(self.task.ranges.nominal, (self.num_envs, 1))
         self._done = np.zeros(self.num_envs, dtype=bool)  # finished, not reset yet (NEXT_STEP, DISABLED)
-        self._last_actions: np.ndarray | None = None
+        self._last_actions = np.zeros((self.num_envs, self.task.dim))  # what render draws (zeros: the rest gait)
         self._last_velocity = np.full(self.num_envs, np.nan)
         self._last_contexts = self._contexts.copy()
 
@@ -179,13 +179,11 @@ class GaitVectorEnv(VectorEnv):
         terminated = np.zeros(n, dtype=bool)
         info: dict[str, Any] = {}
         if run.any():
-            a = self.task.space.check_actions(actions[run])
-            res = self.task.evaluate(a, self._contexts[run])
+            a = actions[run]
+            res = self.task.evaluate(a, self._contexts[run])  # validates (and clips) the actions once
             rewards[run] = res.reward
             terminated[run] = True
             step_info = _masked(res.info(), run)
-            if self._last_actions is None:
-                self._last_actions = np.zeros((n, self.task.dim))
             self._last_actions[run] = a
             self._last_velocity[run] = res.velocity
             self._last_contexts[run] = self._contexts[run]
@@ -217,7 +215,7 @@ class GaitVectorEnv(VectorEnv):
         frames = []
         for i in range(self.num_envs):
             env._context = self._last_contexts[i]
-            env._last = None if self._last_actions is None else (self._last_actions[i], float(self._last_velocity[i]))
+            env._last = (self._last_actions[i], float(self._last_velocity[i]))
             frames.append(env.render())
         return tuple(frames)
 
