@@ -102,6 +102,26 @@ def closed_loop_check(
     lo, hi = min(lo, 0.0), max(hi, 0.0)  # rest and both directions of motion are always covered
     span = max(hi - lo, unit)
     v0 = np.linspace(lo - spread * span, hi + spread * span, n_states)
+    vel, avg = _closed_loop_runs(act, task, ctx, v0, periods)
+    length, start, mean, regimes, found = _regimes(vel, avg, tol * unit, max_length)
+    m = v0.size
+    settled = bool(np.all(length > 0))
+    regardless = settled and found == 1
+    if regardless:
+        verdict = (
+            f"one regime from every initial state: {int(length[0])} period(s) long, "
+            f"{1e3 * float(np.nanmean(mean)):.3f} mm/s, reached within {int(start.max())} periods"
+        )
+    elif settled:
+        verdict = f"depends on the initial state: {found} different regimes from {m} initial velocities"
+    else:
+        verdict = f"no periodic regime within {periods} periods from {int(np.sum(length == 0))} of {m} initial velocities"
+    return ClosedLoopCheck(v0, vel, avg, length, start, mean, regimes, regardless, verdict)
+
+
+def _closed_loop_runs(act, task, ctx: np.ndarray, v0: np.ndarray, periods: int) -> tuple[np.ndarray, np.ndarray]:
+    """Velocities at each period's start (m, periods + 1) and average velocities per period (m, periods)
+    of the closed loop from every v0: the policy ``act`` picks each period's gait from v."""
     m = v0.size
     vel = np.empty((m, periods + 1))
     avg = np.full((m, periods), np.nan)
@@ -111,7 +131,13 @@ def closed_loop_check(
         for j in range(m):
             r = task.period(actions[j], ctx, float(vel[j, p]))
             vel[j, p + 1], avg[j, p] = r.v_end, r.average_velocity
-    eps = tol * unit
+    return vel, avg
+
+
+def _regimes(vel: np.ndarray, avg: np.ndarray, eps: float, max_length: int):
+    """Each run's periodic regime: (length, start, mean velocity, index of its regime among the distinct
+    ones, per run; how many distinct regimes). A run held still by a gait without attractor has none."""
+    m, periods = avg.shape
     length = np.zeros(m, dtype=np.int64)
     start = np.full(m, -1, dtype=np.int64)
     mean = np.full(m, np.nan)
@@ -131,15 +157,4 @@ def closed_loop_check(
                 found.append(cycle)
                 k = len(found) - 1
             regimes[j] = k
-    settled = bool(np.all(length > 0))
-    regardless = settled and len(found) == 1
-    if regardless:
-        verdict = (
-            f"one regime from every initial state: {int(length[0])} period(s) long, "
-            f"{1e3 * float(np.nanmean(mean)):.3f} mm/s, reached within {int(start.max())} periods"
-        )
-    elif settled:
-        verdict = f"depends on the initial state: {len(found)} different regimes from {m} initial velocities"
-    else:
-        verdict = f"no periodic regime within {periods} periods from {int(np.sum(length == 0))} of {m} initial velocities"
-    return ClosedLoopCheck(v0, vel, avg, length, start, mean, regimes, regardless, verdict)
+    return length, start, mean, regimes, len(found)

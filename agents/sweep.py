@@ -172,7 +172,14 @@ def sweep(
             tune_config=tune.TuneConfig(num_samples=samples, max_concurrent_trials=max_concurrent or None, reuse_actors=True),
             run_config=tune.RunConfig(name="sweep", storage_path=str(storage), verbose=0),
         )
-    grid_result = tuner.fit()
+    rows, keys = _result_rows(tuner.fit())
+    _write_results(root, rows, keys)
+    return SweepResult(rows, keys, root)
+
+
+def _result_rows(grid_result) -> tuple[list[dict[str, Any]], list[str]]:
+    """One row per trial of a Tune ``ResultGrid`` (its values, results, folder and error), in the order
+    of its values; and the names of the values swept."""
     rows = []
     for r in grid_result:
         if r.error:
@@ -183,8 +190,7 @@ def sweep(
         rows.append(row)
     keys = sorted({k for r in grid_result for k in (r.config or {})})
     rows.sort(key=lambda row: json.dumps({k: row.get(k) for k in keys}, default=str))
-    _write_results(root, rows, keys)
-    return SweepResult(rows, keys, root)
+    return rows, keys
 
 
 def _grid_points(grid: dict[str, list]) -> list[dict[str, Any]]:

@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import validation as check
-from .models import DEFAULT_STEPS, GRAVITY, ContinuousCrawler, sample_bodies
+from .models import DEFAULT_STEPS, GRAVITY, ContinuousCrawler, gravity_force, sample_bodies
 from .sampled import SampledCrawler
 
 __all__ = ["BodyGaitSpace", "DecodedBody"]
@@ -171,7 +171,7 @@ class BodyGaitSpace:
         mu_p = self.mu_forward * weight * body.grips
         mu_m = self.mu_backward * weight * body.grips
         zero = np.zeros_like(mu_p)
-        load = np.repeat((-(rho * self.length) * GRAVITY * np.sin(slope))[:, None], n, axis=1)
+        load = np.repeat(gravity_force(rho * self.length, slope)[:, None], n, axis=1)
         cell_mass = rho[:, None] * dxi[None]
         return sample_bodies(np.full(B, self.period), body.t, dxi, cell_mass, body.stretch, mu_p, mu_m, zero, zero, load)
 

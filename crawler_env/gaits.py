@@ -29,7 +29,7 @@ from numba import njit
 
 from . import validation as check
 from .friction import anisotropic_dry
-from .models import DEFAULT_STEPS, GRAVITY, DiscreteCrawler
+from .models import DEFAULT_STEPS, GRAVITY, DiscreteCrawler, chain_positions, gravity_force
 from .sampled import SampledCrawler, build_sampled
 from .schedules import Affine, Fourier, PiecewiseLinear
 
@@ -60,26 +60,6 @@ def _bounded_series(coeffs, basis_peak, basis):
                     s += coeffs[b, c, d] * basis[p, d]
                 out[b, p, c] = s / peak
     return out
-
-
-@njit(cache=True)
-def _chain_positions(links):
-    """Positions relative to the barycentre of equal masses joined by ``links`` (B, n, n - 1): (B, n, n)."""
-    B, n, L = links.shape
-    z = np.empty((B, n, L + 1))
-    for b in range(B):
-        for k in range(n):
-            x = 0.0
-            total = 0.0
-            z[b, k, 0] = 0.0
-            for j in range(L):
-                x += links[b, k, j]
-                z[b, k, j + 1] = x
-                total += x
-            mean = total / (L + 1)
-            for j in range(L + 1):
-                z[b, k, j] -= mean
-    return z
 
 
 @dataclass(frozen=True)
@@ -280,13 +260,13 @@ class DiscreteGaitSpace:
         ctx = check.contexts(Context().as_array() if context is None else context, B)
         slope, fscale, mscale = ctx[:, 0], ctx[:, 1], ctx[:, 2]
         m = self.mass * mscale
-        z = _chain_positions(gait.links)
+        z = chain_positions(gait.links, np.ones(self.n_masses))
         weight = (m * GRAVITY * fscale)[:, None, None]
         mu_p = self.mu_forward * weight * gait.grips
         mu_m = self.mu_backward * weight * gait.grips
         zero = np.zeros(mu_p.shape)
         M = m * self.n_masses
-        load = np.repeat((-M * GRAVITY * np.sin(slope))[:, None], n_steps, axis=1)
+        load = np.repeat(gravity_force(M, slope)[:, None], n_steps, axis=1)
         return build_sampled(np.full(B, self.period), M, load, z, mu_p, mu_m, zero, zero)
 
     def actuation_cost(self, actions: np.ndarray, n_steps: int = DEFAULT_STEPS) -> np.ndarray:

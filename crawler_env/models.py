@@ -71,11 +71,29 @@ def _friction_arrays(laws: Sequence[FrictionLaw], tm: np.ndarray) -> dict[str, n
     return {n: np.stack([getattr(law, n)(tm) for law in laws], axis=-1)[None] for n in names}
 
 
+def gravity_force(mass: np.ndarray | float, slope: np.ndarray | float) -> np.ndarray:
+    """Gravity's pull along the ground on a mass (kg) on a slope (rad, positive uphill): ``-m g sin(slope)``, N.
+
+    The one formula every path uses: crawlers' ``total_load`` and the gait spaces' batched sampling."""
+    return -np.asarray(mass, dtype=float) * GRAVITY * np.sin(slope)
+
+
+def chain_positions(lengths: np.ndarray, masses: np.ndarray) -> np.ndarray:
+    """Positions relative to the barycentre of masses joined in a chain by links of these lengths:
+    shape (..., n - 1) -> (..., n). Linear, so the links' rates give the masses' relative rates.
+
+    The one chain formula every path uses: ``DiscreteCrawler`` and the discrete gait space's batches."""
+    lengths = np.asarray(lengths, dtype=float)
+    x = np.concatenate([np.zeros(lengths.shape[:-1] + (1,)), np.cumsum(lengths, axis=-1)], axis=-1)
+    m = np.asarray(masses, dtype=float)
+    return x - (x @ m / m.sum())[..., None]
+
+
 def _load_schedule(load: ScheduleLike, slope: float, mass: float, period: float) -> Schedule:
     base = as_schedule(load, period, "load")
     if slope == 0.0:
         return base
-    grav = -mass * GRAVITY * np.sin(slope)
+    grav = float(gravity_force(mass, slope))
     if isinstance(base, Constant):
         return Constant(base.value + grav)
     return Affine(base, 1.0, grav)
@@ -191,7 +209,7 @@ class DiscreteCrawler:
         if self.links is not None and not self.links:  # one mass: nothing moves relative to it
             rates = rates[:, :0]
         if self.links is not None:
-            rates = np.concatenate([np.zeros((t0.size, 1)), np.cumsum(rates, axis=-1)], axis=-1)
+            return chain_positions(rates, self.masses)
         m = np.asarray(self.masses)
         return rates - (rates @ m / m.sum())[:, None]
 
@@ -200,9 +218,8 @@ class DiscreteCrawler:
         t = np.asarray(t, dtype=float)
         if self.links is not None:
             lengths = np.stack([s(t) for s in self.links], axis=-1) if self.links else np.zeros(t.shape + (0,))
-            x = np.concatenate([np.zeros(t.shape + (1,)), np.cumsum(lengths, axis=-1)], axis=-1)
-        else:
-            x = np.stack([s(t) for s in self.positions], axis=-1)
+            return chain_positions(lengths, self.masses)
+        x = np.stack([s(t) for s in self.positions], axis=-1)
         m = np.asarray(self.masses)
         return x - (x @ m / m.sum())[..., None]
 

@@ -275,26 +275,8 @@ def build_sampled(
     w = np.diff(z_contacts, axis=1) / h[:, :, None] if w is None else w
     if psi_scale is None:
         psi_scale = np.ones((G, N, P))
-    L = 2
-    if psi_tables is not None:
-        L = max([2] + [len(t[0]) for row in psi_tables for t in row if t is not None])
-    psi_u = np.tile(np.array([-1.0, 1.0] + [2.0 + j for j in range(L - 2)]), (G, P, 1))
-    psi_v = np.zeros((G, P, L))
-    psi_n = np.zeros((G, P), dtype=np.int64)
-    if psi_tables is not None:
-        for g, row in enumerate(psi_tables):
-            for i, table in enumerate(row):
-                if table is not None:
-                    n = len(table[0])
-                    psi_u[g, i, :n], psi_v[g, i, :n], psi_n[g, i] = table[0], table[1], n
-                    psi_u[g, i, n:] = psi_u[g, i, n - 1] + 1.0 + np.arange(L - n)
-    if ramp_z is None:
-        empty = np.zeros((G, N, 0))
-        wa = wb = rmp = rmm = empty
-    else:
-        wa = np.diff(ramp_z[0], axis=1) / h[:, :, None]
-        wb = np.diff(ramp_z[1], axis=1) / h[:, :, None]
-        rmp, rmm = (np.ascontiguousarray(a, dtype=float) for a in ramp_mu)
+    psi_u, psi_v, psi_n = _packed_stribeck_tables(psi_tables, G, P)
+    wa, wb, rmp, rmm = _ramp_arrays(ramp_z, ramp_mu, h)
     arrays = dict(
         period=period,
         mass=np.asarray(mass, dtype=float),
@@ -318,6 +300,38 @@ def build_sampled(
     )
     exact = ("psi_n", "kink")  # integer and boolean arrays keep their types
     return SampledCrawler(**{k: np.ascontiguousarray(v, dtype=None if k in exact else float) for k, v in arrays.items()})
+
+
+def _ramp_arrays(ramp_z, ramp_mu, h: np.ndarray) -> tuple[np.ndarray, ...]:
+    """The ramp cells' slip offsets at both ends (mean rates of ``ramp_z`` over each step, m/s) and their
+    dry forces (N), each (G, N, R); R = 0 without ramps."""
+    if ramp_z is None:
+        empty = np.zeros(h.shape + (0,))
+        return empty, empty, empty, empty
+    wa = np.diff(ramp_z[0], axis=1) / h[:, :, None]
+    wb = np.diff(ramp_z[1], axis=1) / h[:, :, None]
+    rmp, rmm = (np.ascontiguousarray(a, dtype=float) for a in ramp_mu)
+    return wa, wb, rmp, rmm
+
+
+def _packed_stribeck_tables(
+    psi_tables: Sequence[Sequence[tuple[np.ndarray, np.ndarray] | None]] | None, G: int, P: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per-contact Stribeck tables padded to one length L: knots (G, P, L), values (G, P, L) and the
+    knots used (G, P). Unused knots continue increasing past the last (the kernels' searches need it)."""
+    L = 2
+    if psi_tables is not None:
+        L = max([2] + [len(t[0]) for row in psi_tables for t in row if t is not None])
+    psi_u = np.tile(np.array([-1.0, 1.0] + [2.0 + j for j in range(L - 2)]), (G, P, 1))
+    psi_v = np.zeros((G, P, L))
+    psi_n = np.zeros((G, P), dtype=np.int64)
+    for g, row in enumerate(psi_tables or ()):
+        for i, table in enumerate(row):
+            if table is not None:
+                n = len(table[0])
+                psi_u[g, i, :n], psi_v[g, i, :n], psi_n[g, i] = table[0], table[1], n
+                psi_u[g, i, n:] = psi_u[g, i, n - 1] + 1.0 + np.arange(L - n)
+    return psi_u, psi_v, psi_n
 
 
 def stack_sampled(parts: Sequence[SampledCrawler]) -> SampledCrawler:
