@@ -65,6 +65,166 @@ class Summary(NamedTuple):
     monotone: np.ndarray
 
 
+class Gait(NamedTuple):
+    """One gait's data as the integration reads it (``Tables`` of one gait; ``gait_of``).
+
+    Attributes:
+        table: packed rows, one per step (see ``TABLE``), shape (N, C).
+        has_stribeck: whether any contact has a Stribeck part (the integration's compile-time branch).
+        stribeck_scale: each contact's Stribeck scale over M, m/s^2, shape (N, P).
+        knot_slip: each contact's Stribeck table knots (slips), m/s, shape (P, L).
+        knot_psi: the table's values psi at the knots (dimensionless), shape (P, L).
+        n_knots: knots used per contact, shape (P,).
+    """
+
+    table: np.ndarray
+    has_stribeck: bool
+    stribeck_scale: np.ndarray
+    knot_slip: np.ndarray
+    knot_psi: np.ndarray
+    n_knots: np.ndarray
+
+
+class Tables(NamedTuple):
+    """``Gait`` of every gait of a batch, each field with a leading axis G (``build_tables``)."""
+
+    table: np.ndarray
+    has_stribeck: np.ndarray
+    stribeck_scale: np.ndarray
+    knot_slip: np.ndarray
+    knot_psi: np.ndarray
+    n_knots: np.ndarray
+
+
+class Step(NamedTuple):
+    """Which step of a gait's packed table (see ``TABLE``) a function reads: row k, of a table of P
+    point contacts and R ramp cells. Scalars only: the table itself is passed beside it, so the hot
+    loop creates no array views (each would cost reference counting on every step)."""
+
+    k: int
+    P: int
+    R: int
+
+
+class Sides(NamedTuple):
+    """The breakpoints the velocity sits on (``on1``, ``on2``; ``NOWHERE`` for none) and the side the
+    motion leaves each to (+1 above, -1 below). ``side1`` also decides an exact tie with a breakpoint
+    v is not known to sit on (``_side``, ``_ramp_interval``)."""
+
+    on1: int
+    side1: int
+    on2: int
+    side2: int
+
+
+class Flow(NamedTuple):
+    """Free flow ``v' = a + beta t - b v`` (t from now), with ``g = a - b v`` its rate now: m/s^2, m/s^3, 1/s."""
+
+    g: float
+    beta: float
+    b: float
+
+
+class Stribeck(NamedTuple):
+    """The Stribeck data the integration reads (``Gait``'s fields: scales (N, P), knots and values
+    (P, L), counts (P,)) and where each contact's slip is in its table: ``cell`` (-1 below it,
+    n - 1 above) and ``knot`` (the knot it sits on, or -1), shape (P,), rewritten by every
+    evaluation of G (``_stribeck_terms``)."""
+
+    scale: np.ndarray
+    knot_slip: np.ndarray
+    knot_psi: np.ndarray
+    n_knots: np.ndarray
+    cell: np.ndarray
+    knot: np.ndarray
+
+
+class Search(NamedTuple):
+    """Tolerances of one gait's attractor search, m/s (``monotone_attractor``).
+
+    Attributes:
+        v_tol: residual ``|Phi(v) - v|`` accepted at a fixed point.
+        g_tol: round-off of ``g = Phi - id``: within it g counts as 0.
+        width_tol: fixed-point intervals narrower than this count as one point (a unique cycle).
+        max_periods: Poincare-map evaluations allowed.
+    """
+
+    v_tol: float
+    g_tol: float
+    width_tol: float
+    max_periods: int
+
+
+class Searches(NamedTuple):
+    """Per gait, shape (G,): the search's start and dissipation bounds ``[v_lo, v_hi]`` (m/s) and
+    ``Search``'s tolerances; ``max_periods`` one number for all (``monotone_attractor_batch``)."""
+
+    v_start: np.ndarray
+    v_lo: np.ndarray
+    v_hi: np.ndarray
+    v_tol: np.ndarray
+    g_tol: np.ndarray
+    width_tol: np.ndarray
+    max_periods: int
+
+
+class Attractor(NamedTuple):
+    """One gait's attractor ``[alpha, beta]`` (m/s), the displacements over the cycles from alpha and
+    beta (m), ``Phi'(alpha)``, the larger residual ``|Phi(v) - v|`` of the two (m/s), Poincare-map
+    evaluations used and the status (``STATUS_OK`` ...). ``AttractorBatch``: the same per gait."""
+
+    alpha: float
+    beta: float
+    dx_alpha: float
+    dx_beta: float
+    derivative: float
+    residual: float
+    periods: int
+    status: int
+
+
+class AttractorBatch(NamedTuple):
+    """``Attractor`` of every gait of a batch, each field of shape (G,)."""
+
+    alpha: np.ndarray
+    beta: np.ndarray
+    dx_alpha: np.ndarray
+    dx_beta: np.ndarray
+    derivative: np.ndarray
+    residual: np.ndarray
+    periods: np.ndarray
+    status: np.ndarray
+
+
+class Orbits(NamedTuple):
+    """Iterated Poincare orbits of one gait (``iterate_orbits``), per initial velocity (shape (m,)
+    unless noted): v at each period's start (m, max_periods + 1; NaN after settling), the limit
+    (m/s), the displacement over the last period (m), periods used, whether settled exactly (a
+    contact stuck on the way), whether settled, and the status of the whole call."""
+
+    history: np.ndarray
+    limit: np.ndarray
+    displacement: np.ndarray
+    periods: np.ndarray
+    exact: np.ndarray
+    settled: np.ndarray
+    status: int
+
+
+class OrbitSearch(NamedTuple):
+    """How ``iterate_orbits`` settles an orbit: inside the dissipation bounds ``[v_lo, v_hi]`` (m/s),
+    within ``v_tol`` of the fixed point the local linear model predicts or, exactly (a contact
+    stuck, ``Phi' = 0``), with ``|Phi(v) - v| <= zero_tol``; within ``max_periods``; with Newton
+    jumps when ``accelerate``."""
+
+    v_lo: float
+    v_hi: float
+    v_tol: float
+    zero_tol: float
+    max_periods: int
+    accelerate: bool
+
+
 STATUS_OK = 0
 STATUS_EVENTS = 1  # more events in one step than breakpoints: cannot happen in exact arithmetic
 STATUS_PERIODS = 2  # a bounded search ran out of periods
@@ -101,6 +261,7 @@ TABLE = """Columns of a table row (step k), for P point contacts and R ramp cell
     [9P + 6R + 2 + _GLOBAL, + P)  the contacts with a breakpoint at zero slip (the only ones with events)
 """
 
+
 _CW = 9  # columns per contact
 _W0, _SIG, _W1, _REP, _MP, _MM, _CP, _CM, _BP = range(_CW)
 _LOAD, _GMAX, _H, _KINK, _ATOL, _VTOL, _NRAMP, _NEVENT, _A0, _BETA0, _B0, _PLAIN = range(12)
@@ -109,17 +270,12 @@ _GLOBAL = 12  # columns after the contacts and ramps
 ROUNDOFF = 1e-12
 """Relative size of the round-off the stick and tie tests absorb (of the gait's velocity and force scales)."""
 
+NOWHERE = Sides(-1, 0, -1, 0)
+
 
 @njit(cache=True)
 def table_width(n_contacts, n_ramps):
     return (_CW + 1) * n_contacts + 6 * n_ramps + 2 + _GLOBAL
-
-
-@njit(cache=True, inline="always")
-def _dims(D, sps):
-    P = sps.shape[1]
-    R = (D.shape[1] - _GLOBAL - 2 - (_CW + 1) * P) // 6
-    return P, R
 
 
 @njit(cache=True, inline="always")
@@ -128,42 +284,55 @@ def _col(P, R, q):
     return _CW * P + 6 * R + 2 + q
 
 
+@njit(cache=True)
+def _get(table, step, q):
+    """Global quantity q (``_LOAD`` ...) of the step."""
+    return table[step.k, _CW * step.P + 6 * step.R + 2 + q]
+
+
 @njit(cache=True, inline="always")
 def _ramp_u(P, j):
     """Column of ramp breakpoint j (a zero-slip velocity, m/s)."""
     return _CW * P + j
 
 
-@njit(cache=True, inline="always")
-def _ramp_force(k, D, P, R, J):
+@njit(cache=True)
+def _knot_event(step, i, side):
+    """The event of contact i's Stribeck slip reaching the knot below (side 0) or above (1) its cell."""
+    return step.P + 2 * step.R + 2 * i + side
+
+
+@njit(cache=True)
+def _is_knot_event(step, ev):
+    return ev >= step.P + 2 * step.R
+
+
+@njit(cache=True)
+def _ramp_force(table, step, J):
     """The ramps' force over M between breakpoints J - 1 and J as (A, b), force A - b v; the table
     holds its value just above breakpoint J - 1 (``_fill_ramps``)."""
-    b = D[k, _CW * P + 4 * R + 1 + J]
+    k, P, R = step
+    b = table[k, _CW * P + 4 * R + 1 + J]
     if J == 0:
-        return D[k, _CW * P + 2 * R], b
-    return D[k, _CW * P + 2 * R + J] + b * D[k, _ramp_u(P, J - 1)], b
+        return table[k, _CW * P + 2 * R], b
+    return table[k, _CW * P + 2 * R + J] + b * table[k, _ramp_u(P, J - 1)], b
 
 
-@njit(cache=True, inline="always")
-def _event_contact(k, D, P, R, n):
-    """The n-th contact with a breakpoint at zero slip on step k."""
-    return int(D[k, _col(P, R, _GLOBAL) + n])
+@njit(cache=True)
+def _n_scanned(table, step, general):
+    """How many contacts an event scan visits: all of a plain chain's (``general`` None), else the listed ones."""
+    if general is None:
+        return step.P
+    return int(_get(table, step, _NEVENT))
 
 
-@njit(cache=True, inline="always")
-def _n_scanned(k, D, P, R, X):
-    """How many contacts an event scan visits: all of a plain chain's (``X`` None), else the listed ones."""
-    if X is None:
-        return P
-    return int(D[k, _col(P, R, _NEVENT)])
-
-
-@njit(cache=True, inline="always")
-def _scanned(k, D, P, R, n, X):
-    """The n-th contact of an event scan (see ``_n_scanned``); the scan skips those without a breakpoint."""
-    if X is None:
+@njit(cache=True)
+def _scanned(table, step, n, general):
+    """The n-th contact of an event scan (see ``_n_scanned``): the n-th contact with a breakpoint at
+    zero slip on the general path; the scan skips those without one."""
+    if general is None:
         return n
-    return _event_contact(k, D, P, R, n)
+    return int(_get(table, step, _GLOBAL + n))
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -228,75 +397,78 @@ def _velocity_peak(g, raw):
     return peak
 
 
-@njit(cache=True, inline="always")
-def _tied(k, D, i, j, vtol):
+@njit(cache=True)
+def _tied(table, k, i, j, vtol):
     oi = _CW * i
     oj = _CW * j
-    return abs(D[k, oj + _W0] - D[k, oi + _W0]) <= vtol and abs(D[k, oj + _W1] - D[k, oi + _W1]) <= vtol
+    return abs(table[k, oj + _W0] - table[k, oi + _W0]) <= vtol and abs(table[k, oj + _W1] - table[k, oi + _W1]) <= vtol
 
 
 @njit(cache=True, error_model="numpy")
-def _absorb(k, D, P, i, j):
-    """Contact j (and any contact tied to it) joins contact i on step k: i takes j's friction, j takes
+def _absorb(table, k, P, i, j):
+    """Contact j (and any contact tied to it) joins contact i on the step: i takes j's friction, j takes
     i's line and no friction."""
     oi = _CW * i
     oj = _CW * j
     for q in range(P):
-        if D[k, _CW * q + _REP] == j:
-            D[k, _CW * q + _REP] = i
+        if table[k, _CW * q + _REP] == j:
+            table[k, _CW * q + _REP] = i
     for q in (_MP, _MM, _CP, _CM):
-        D[k, oi + q] += D[k, oj + q]
-        D[k, oj + q] = 0.0
+        table[k, oi + q] += table[k, oj + q]
+        table[k, oj + q] = 0.0
     for q in (_W0, _SIG, _W1):
-        D[k, oj + q] = D[k, oi + q]
-    D[k, oj + _BP] = 0.0
-    D[k, oj + _REP] = i
-    D[k, oi + _BP] = 1.0 if (D[k, oi + _MP] + D[k, oi + _MM] > 0.0 or D[k, oi + _CP] != D[k, oi + _CM]) else 0.0
+        table[k, oj + q] = table[k, oi + q]
+    table[k, oj + _BP] = 0.0
+    table[k, oj + _REP] = i
+    table[k, oi + _BP] = (
+        1.0 if (table[k, oi + _MP] + table[k, oi + _MM] > 0.0 or table[k, oi + _CP] != table[k, oi + _CM]) else 0.0
+    )
 
 
 @njit(cache=True, inline="always")
-def _has_ties(k, D, P, vtol):
-    """Whether two contacts with a breakpoint at zero slip are tied on step k (a contact without one,
+def _has_ties(table, k, P, vtol):
+    """Whether two contacts with a breakpoint at zero slip are tied on the step (a contact without one,
     isotropic viscous or frictionless, has no events to clash). Every pair for few contacts; with many
     (bodies), any two such contacts send the step to the merge."""
     if P > 16:
         n = 0
         for i in range(P):
-            n += D[k, _CW * i + _BP] != 0.0
+            n += table[k, _CW * i + _BP] != 0.0
         return n > 1
     for i in range(P):
-        if D[k, _CW * i + _BP] == 0.0:
+        if table[k, _CW * i + _BP] == 0.0:
             continue
         for j in range(i + 1, P):
-            if D[k, _CW * j + _BP] != 0.0 and _tied(k, D, i, j, vtol):
+            if table[k, _CW * j + _BP] != 0.0 and _tied(table, k, i, j, vtol):
                 return True
     return False
 
 
 @njit(cache=True, error_model="numpy")
-def _merge_ties(k, D, P, vtol):
-    """Make contacts tied on step k (slip offsets equal within vtol at both ends of the step) one contact,
+def _merge_ties(table, k, P, vtol):
+    """Make contacts tied on the step (slip offsets equal within vtol at both ends of the step) one contact,
     so that a rigid group slides and sticks as one: each joins the first contact of its group, in the
     order of their offsets (a contact that has joined one takes no other)."""
     w0 = np.empty(P)
     for i in range(P):
-        w0[i] = D[k, _CW * i + _W0]
+        w0[i] = table[k, _CW * i + _W0]
     order = np.argsort(w0, kind="mergesort")
     rep = order[0]
     for m in range(1, P):
         j = order[m]
-        if _tied(k, D, rep, j, vtol):
+        if _tied(table, k, rep, j, vtol):
             a, b = (rep, j) if rep < j else (j, rep)
-            _absorb(k, D, P, a, b)
+            _absorb(table, k, P, a, b)
             rep = a
         else:
             rep = j
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _list_events(k, D, P, R):
-    """List step k's contacts with a breakpoint at zero slip after the globals, and fold the others
+def _list_events(table, step):
+    """List the step's contacts with a breakpoint at zero slip after the globals, and fold the others
     (isotropic viscous or frictionless: G is affine in v across their zero slip) into A0, BETA0, B0."""
+    k, P, R = step
     n = 0
     a0 = 0.0
     beta0 = 0.0
@@ -304,18 +476,18 @@ def _list_events(k, D, P, R):
     base = _col(P, R, _GLOBAL)
     for i in range(P):
         o = _CW * i
-        if D[k, o + _BP] != 0.0:
-            D[k, base + n] = i
+        if table[k, o + _BP] != 0.0:
+            table[k, base + n] = i
             n += 1
-        elif D[k, o + _CP] != 0.0:
-            c = D[k, o + _CP]
-            a0 -= c * D[k, o + _W0]
-            beta0 -= c * D[k, o + _SIG]
+        elif table[k, o + _CP] != 0.0:
+            c = table[k, o + _CP]
+            a0 -= c * table[k, o + _W0]
+            beta0 -= c * table[k, o + _SIG]
             b0 += c
-    D[k, _col(P, R, _NEVENT)] = n
-    D[k, _col(P, R, _A0)] = a0
-    D[k, _col(P, R, _BETA0)] = beta0
-    D[k, _col(P, R, _B0)] = b0
+    table[k, _col(P, R, _NEVENT)] = n
+    table[k, _col(P, R, _A0)] = a0
+    table[k, _col(P, R, _BETA0)] = beta0
+    table[k, _col(P, R, _B0)] = b0
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -354,51 +526,78 @@ def _sort_runs(keys, order, tmp, bounds):
     bounds[nr] = n
     src, dst = order, tmp
     while nr > 1:
-        m = 0
-        for r in range(0, nr, 2):
-            a, mid = bounds[r], bounds[r + 1]
-            end = bounds[r + 2] if r + 2 <= nr else mid
-            x, y, q = a, mid, a
-            while x < mid and y < end:
-                if keys[src[y]] < keys[src[x]]:
-                    dst[q] = src[y]
-                    y += 1
-                else:
-                    dst[q] = src[x]
-                    x += 1
-                q += 1
-            while x < mid:
-                dst[q] = src[x]
-                x += 1
-                q += 1
-            while y < end:
-                dst[q] = src[y]
-                y += 1
-                q += 1
-            bounds[m] = a
-            m += 1
-        bounds[m] = n
-        nr = m
+        nr = _merge_pass(keys, src, dst, bounds, nr, n)
         src, dst = dst, src
     if src is not order:
         order[:] = src
 
 
-@njit(cache=True, error_model="numpy")
-def _fill_ramps(k, D, P, R, wa, wb, rmp, rmm, inv, scratch):
-    """Step k's ramp breakpoints and the ramps' affine force between them (see ``TABLE``).
+@njit(cache=True, inline="always", error_model="numpy")
+def _merge_pass(keys, src, dst, bounds, nr, n):
+    """Merge the sorted runs of ``src`` (``bounds[:nr + 1]``) pairwise into ``dst``; returns how many remain."""
+    m = 0
+    for r in range(0, nr, 2):
+        a, mid = bounds[r], bounds[r + 1]
+        end = bounds[r + 2] if r + 2 <= nr else mid
+        x, y, q = a, mid, a
+        while x < mid and y < end:
+            if keys[src[y]] < keys[src[x]]:
+                dst[q] = src[y]
+                y += 1
+            else:
+                dst[q] = src[x]
+                x += 1
+            q += 1
+        while x < mid:
+            dst[q] = src[x]
+            x += 1
+            q += 1
+        while y < end:
+            dst[q] = src[y]
+            y += 1
+            q += 1
+        bounds[m] = a
+        m += 1
+    bounds[m] = n
+    return m
+
+
+class RampScratch(NamedTuple):
+    """Scratch of ``_fill_ramps`` for R cells: per ramp end (2R), its zero-slip velocity, the jump and
+    the change of slope of the ramps' force there; the sort's order and buffers."""
+
+    end_u: np.ndarray
+    end_jump: np.ndarray
+    end_slope: np.ndarray
+    order: np.ndarray
+    tmp: np.ndarray
+    bounds: np.ndarray
+
+
+@njit(cache=True)
+def _ramp_scratch(R):
+    n = 2 * R
+    return RampScratch(
+        np.empty(n), np.empty(n), np.empty(n), np.empty(n, np.int64), np.empty(n, np.int64), np.empty(n + 1, np.int64)
+    )
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _ramp_ends(raw, g, k, inv, scratch):
+    """Each ramp cell's ends on step k into ``scratch`` (entry 2r: cell r's a end, 2r + 1 its b end,
+    in the order of the body), sorted; returns the ramps' force over M below all of them.
 
     Ramp cell r's dry force over M is mu^- below its lower end lo = -max(wa, wb), -mu^+ above its
     upper end hi, linear in between (slope (mu^+ + mu^-) / (hi - lo)); a cell with hi = lo (rigid on
-    the step) jumps there. Entry 2r is cell r's a end, 2r + 1 its b end: in the order of the body.
-    ``scratch``: ``_ramp_scratch(R)``."""
-    eu, ea, eb, order, tmp, bounds = scratch
+    the step) jumps there."""
+    wa, wb, rmp, rmm = raw.ramp_wa, raw.ramp_wb, raw.ramp_mu_plus, raw.ramp_mu_minus
+    eu, ea, eb = scratch.end_u, scratch.end_jump, scratch.end_slope
     a_s = 0.0
     a_c = 0.0
-    for r in range(R):
-        mp = rmp[r] * inv
-        mm = rmm[r] * inv
-        ua, ub = -wa[r], -wb[r]
+    for r in range(wa.shape[2]):
+        mp = rmp[g, k, r] * inv
+        mm = rmm[g, k, r] * inv
+        ua, ub = -wa[g, k, r], -wb[g, k, r]
         eu[2 * r], eu[2 * r + 1] = ua, ub
         ea[2 * r], eb[2 * r], ea[2 * r + 1], eb[2 * r + 1] = 0.0, 0.0, 0.0, 0.0
         if mp + mm <= 0.0:
@@ -410,150 +609,185 @@ def _fill_ramps(k, D, P, R, wa, wb, rmp, rmm, inv, scratch):
         else:
             sl = (mm + mp) / (eu[hi] - eu[lo])
             eb[lo], eb[hi] = sl, -sl  # the slope enters and leaves
-    _sort_runs(eu, order, tmp, bounds)
+    _sort_runs(eu, scratch.order, scratch.tmp, scratch.bounds)
+    return a_s, a_c
+
+
+@njit(cache=True, error_model="numpy")
+def _fill_ramps(table, step, raw, g, scratch):
+    """Step k's ramp breakpoints and the ramps' affine force between them (see ``TABLE``).
+    ``scratch``: ``_ramp_scratch(R)``."""
+    k, P, R = step
+    a_s, a_c = _ramp_ends(raw, g, k, 1.0 / raw.mass[g], scratch)
+    eu, ea, eb = scratch.end_u, scratch.end_jump, scratch.end_slope
     base_a = _CW * P + 2 * R
     base_b = _CW * P + 4 * R + 1
-    D[k, base_a] = a_s + a_c
-    D[k, base_b] = 0.0
+    table[k, base_a] = a_s + a_c
+    table[k, base_b] = 0.0
     # the force is kept as its value just above each breakpoint, not as an intercept: a steep
     # (nearly rigid) cell's intercept sl * u would leave its rounding in every interval above it
     b_s = 0.0
     b_c = 0.0
     m = 0
-    for idx in order:
+    for idx in scratch.order:
         if ea[idx] == 0.0 and eb[idx] == 0.0:  # a cell without friction, or a rigid cell's other end
             continue
         u = eu[idx]
-        if m == 0 or u != D[k, _ramp_u(P, m - 1)]:
+        if m == 0 or u != table[k, _ramp_u(P, m - 1)]:
             if m > 0:
-                a_s, a_c = _two_sum(a_s, a_c, -(b_s + b_c) * (u - D[k, _ramp_u(P, m - 1)]))
-            D[k, _ramp_u(P, m)] = u
+                a_s, a_c = _two_sum(a_s, a_c, -(b_s + b_c) * (u - table[k, _ramp_u(P, m - 1)]))
+            table[k, _ramp_u(P, m)] = u
             m += 1
         a_s, a_c = _two_sum(a_s, a_c, ea[idx])
         b_s, b_c = _two_sum(b_s, b_c, eb[idx])
-        D[k, base_a + m] = a_s + a_c
-        D[k, base_b + m] = b_s + b_c
-    D[k, _col(P, R, _NRAMP)] = m
-
-
-@njit(cache=True)
-def _ramp_scratch(R):
-    """Scratch of ``_fill_ramps`` for R cells: keys and coefficients of the 2R ends, sort buffers."""
-    n = 2 * R
-    return np.empty(n), np.empty(n), np.empty(n), np.empty(n, np.int64), np.empty(n, np.int64), np.empty(n + 1, np.int64)
+        table[k, base_a + m] = a_s + a_c
+        table[k, base_b + m] = b_s + b_c
+    table[k, _col(P, R, _NRAMP)] = m
 
 
 @njit(cache=True, error_model="numpy")
-def fill_tables(g, raw, D, sps):
-    """Gait g's packed table (see ``TABLE``) into D, shape (N, C), and its Stribeck scales over M
-    into sps, shape (N, P). ``raw``: a ``Raw`` (``SampledCrawler.raw()``). Returns whether the
-    gait has a Stribeck part.
+def _fill_contacts(g, raw, table, stribeck_scale, sums):
+    """The contacts' columns of gait g's table rows (see ``TABLE``) and their Stribeck scales over M
+    into ``stribeck_scale`` (N, P); per step into ``sums`` (N, 4): the load's and the contacts' dry
+    forces (N), summed viscous coefficients (N s/m), the largest slope of a slip offset (m/s^2) and
+    the velocity scale (m/s), which ``_fill_globals`` completes. Returns whether a Stribeck part is there.
 
     Within a step, contact i's slip offset is linear in time, ``w_k + sigma_k (t - t_mid)``
     (mean exactly the difference quotient ``w_k``, so a period still has zero net shape drift;
     ``sigma_k`` from the neighbours, limited, never across a kink of the shape): the zero-slip
     velocities the integrator meets move with the shape, which makes the scheme second order
-    for smooth gaits and exact for piecewise-linear ones.
-    """
-    M, load, w, ps = raw.mass, raw.load, raw.w, raw.psi_scale
-    mup, mum, cp, cm = raw.mu_plus, raw.mu_minus, raw.c_plus, raw.c_minus
-    psn, wa, wb, rmp, rmm, hs, kink = raw.psi_n, raw.ramp_wa, raw.ramp_wb, raw.ramp_mu_plus, raw.ramp_mu_minus, raw.h, raw.kink
-    P = w.shape[2]
-    R = wa.shape[2]
-    N = w.shape[1]
-    inv = 1.0 / M[g]
-    wm = w[g]
-    hg = hs[g]
-    stri = False
-    plain = R == 0
-    inv_f = 0.0
-    scratch = _ramp_scratch(R)
+    for smooth gaits and exact for piecewise-linear ones."""
+    N, P = raw.w.shape[1], raw.w.shape[2]
+    inv = 1.0 / raw.mass[g]
+    wm, hg = raw.w, raw.h
+    stribeck = False
     for k in range(N):
         kp = k - 1 if k > 0 else N - 1
         kn = k + 1 if k + 1 < N else 0
-        h = hg[k]
-        back = not kink[g, k]
-        ahead = not kink[g, kn]
-        inv_b = inv_f if k > 0 else 2.0 / (hg[kp] + h)  # the previous step's distance ahead
-        inv_f = 2.0 / (h + hg[kn])
-        inv_c = 1.0 / (0.5 * hg[kp] + h + 0.5 * hg[kn])
-        Bk = load[g, k]
+        h = hg[g, k]
+        back = not raw.kink[g, k]
+        ahead = not raw.kink[g, kn]
+        inv_b = 2.0 / (hg[g, kp] + h)
+        inv_f = 2.0 / (h + hg[g, kn])
+        inv_c = 1.0 / (0.5 * hg[g, kp] + h + 0.5 * hg[g, kn])
+        Bk = raw.load[g, k]
         gmax = Bk if Bk > 0.0 else -Bk
         visc = 0.0
         slope_max = 0.0
-        peak = 1e-3  # the step's velocity scale
+        peak = 1e-3
         for i in range(P):
             o = _CW * i
-            mp, mm, vp, vm = mup[g, k, i], mum[g, k, i], cp[g, k, i], cm[g, k, i]
-            sc = ps[g, k, i]
-            sig = _limited_slope(wm[kp, i], wm[k, i], wm[kn, i], inv_b, inv_c, inv_f, back, ahead)
-            D[k, o + _W0] = wm[k, i] - 0.5 * h * sig
-            D[k, o + _SIG] = sig
-            D[k, o + _W1] = wm[k, i] + 0.5 * h * sig
-            D[k, o + _REP] = i
-            D[k, o + _MP] = mp * inv
-            D[k, o + _MM] = mm * inv
-            D[k, o + _CP] = vp * inv
-            D[k, o + _CM] = vm * inv
-            D[k, o + _BP] = 1.0 if (mp + mm > 0.0 or vp != vm) else 0.0
+            mp, mm = raw.mu_plus[g, k, i], raw.mu_minus[g, k, i]
+            vp, vm = raw.c_plus[g, k, i], raw.c_minus[g, k, i]
+            sig = _limited_slope(wm[g, kp, i], wm[g, k, i], wm[g, kn, i], inv_b, inv_c, inv_f, back, ahead)
+            table[k, o + _W0] = wm[g, k, i] - 0.5 * h * sig
+            table[k, o + _SIG] = sig
+            table[k, o + _W1] = wm[g, k, i] + 0.5 * h * sig
+            table[k, o + _REP] = i
+            table[k, o + _MP] = mp * inv
+            table[k, o + _MM] = mm * inv
+            table[k, o + _CP] = vp * inv
+            table[k, o + _CM] = vm * inv
+            table[k, o + _BP] = 1.0 if (mp + mm > 0.0 or vp != vm) else 0.0
             gmax += mp + mm
             visc += vp + vm
             slope_max = abs(sig) if abs(sig) > slope_max else slope_max
-            x = abs(wm[k, i]) + 0.5 * h * abs(sig)
+            x = abs(wm[g, k, i]) + 0.5 * h * abs(sig)
             peak = x if x > peak else peak
-            sps[k, i] = sc * inv if psn[g, i] > 0 else 0.0
-            stri = stri or sps[k, i] != 0.0
+            stribeck_scale[k, i] = raw.psi_scale[g, k, i] * inv if raw.psi_n[g, i] > 0 else 0.0
+            stribeck = stribeck or stribeck_scale[k, i] != 0.0
+        sums[k, 0], sums[k, 1], sums[k, 2], sums[k, 3] = gmax, visc, slope_max, peak
+    return stribeck
+
+
+@njit(cache=True, error_model="numpy")
+def _fill_globals(g, raw, table, sums):
+    """Complete gait g's table rows after ``_fill_contacts``: ties merged, the event list, ramps and
+    the global columns (see ``TABLE``). Returns whether the gait is a plain chain (``_PLAIN``)."""
+    N, P = raw.w.shape[1], raw.w.shape[2]
+    R = raw.ramp_wa.shape[2]
+    inv = 1.0 / raw.mass[g]
+    plain = R == 0
+    scratch = _ramp_scratch(R)
+    for k in range(N):
+        gmax, visc, slope_max, peak = sums[k, 0], sums[k, 1], sums[k, 2], sums[k, 3]
         vtol = ROUNDOFF * peak
-        if _has_ties(k, D, P, vtol):
-            _merge_ties(k, D, P, vtol)
-        _list_events(k, D, P, R)
+        if _has_ties(table, k, P, vtol):
+            _merge_ties(table, k, P, vtol)
+        step = Step(k, P, R)
+        _list_events(table, step)
         for r in range(R):
-            gmax += rmp[g, k, r] + rmm[g, k, r]
+            gmax += raw.ramp_mu_plus[g, k, r] + raw.ramp_mu_minus[g, k, r]
         if R > 0:
-            _fill_ramps(k, D, P, R, wa[g, k], wb[g, k], rmp[g, k], rmm[g, k], inv, scratch)
-        else:  # no call (array arguments cost reference counting on every step)
-            D[k, _CW * P] = 0.0
-            D[k, _CW * P + 1] = 0.0
-            D[k, _col(P, R, _NRAMP)] = 0.0
-        D[k, _col(P, R, _LOAD)] = Bk * inv
-        D[k, _col(P, R, _GMAX)] = gmax * inv
-        D[k, _col(P, R, _H)] = h
-        D[k, _col(P, R, _KINK)] = 1.0 if kink[g, k] else 0.0
-        D[k, _col(P, R, _ATOL)] = ROUNDOFF * (gmax * inv + visc * inv * 2.0 * peak + slope_max)
-        D[k, _col(P, R, _VTOL)] = vtol
-        plain = plain and D[k, _col(P, R, _B0)] == 0.0
+            _fill_ramps(table, step, raw, g, scratch)
+        else:
+            table[k, _CW * P] = 0.0
+            table[k, _CW * P + 1] = 0.0
+            table[k, _col(P, R, _NRAMP)] = 0.0
+        table[k, _col(P, R, _LOAD)] = raw.load[g, k] * inv
+        table[k, _col(P, R, _GMAX)] = gmax * inv
+        table[k, _col(P, R, _H)] = raw.h[g, k]
+        table[k, _col(P, R, _KINK)] = 1.0 if raw.kink[g, k] else 0.0
+        table[k, _col(P, R, _ATOL)] = ROUNDOFF * (gmax * inv + visc * inv * 2.0 * peak + slope_max)
+        table[k, _col(P, R, _VTOL)] = vtol
+        plain = plain and _get(table, step, _B0) == 0.0
+    return plain
+
+
+@njit(cache=True, error_model="numpy")
+def fill_tables(g, raw, table, stribeck_scale):
+    """Gait g's packed table (see ``TABLE``) into ``table``, shape (N, C), and its Stribeck scales over
+    M into ``stribeck_scale``, shape (N, P). ``raw``: a ``Raw`` (``SampledCrawler.raw()``). Returns
+    whether the gait has a Stribeck part."""
+    N, P = raw.w.shape[1], raw.w.shape[2]
+    R = raw.ramp_wa.shape[2]
+    sums = np.empty((N, 4))
+    stribeck = _fill_contacts(g, raw, table, stribeck_scale, sums)
+    plain = _fill_globals(g, raw, table, sums)
     for k in range(N):  # a gait-level flag, decided once here rather than in every evaluation
-        D[k, _col(P, R, _PLAIN)] = 1.0 if plain else 0.0
-    return stri
+        table[k, _col(P, R, _PLAIN)] = 1.0 if plain else 0.0
+    return stribeck
 
 
 @njit(cache=True, error_model="numpy")
 def build_tables(raw):
-    """Kernel arguments of every gait: (tables (G, N, C), Stribeck flag (G,), scales (G, N, P))."""
-    w = raw.w
-    G, N, P = w.shape
+    """``Tables`` of every gait of ``raw`` (``SampledCrawler.raw()``)."""
+    G, N, P = raw.w.shape
     R = raw.ramp_wa.shape[2]
-    D = np.empty((G, N, table_width(P, R)))
-    sps = np.empty((G, N, P))
-    stri = np.empty(G, dtype=np.bool_)
+    table = np.empty((G, N, table_width(P, R)))
+    scale = np.empty((G, N, P))
+    stribeck = np.empty(G, dtype=np.bool_)
     for g in range(G):
-        stri[g] = fill_tables(g, raw, D[g], sps[g])
-    return D, stri, sps
+        stribeck[g] = fill_tables(g, raw, table[g], scale[g])
+    return Tables(table, stribeck, scale, raw.psi_u, raw.psi_v, raw.psi_n)
+
+
+@njit(cache=True, inline="always")
+def gait_of(tables, g):
+    """Gait g of a batch's ``Tables``."""
+    return Gait(
+        tables.table[g],
+        tables.has_stribeck[g],
+        tables.stribeck_scale[g],
+        tables.knot_slip[g],
+        tables.knot_psi[g],
+        tables.n_knots[g],
+    )
 
 
 @njit(cache=True, error_model="numpy")
-def _psi_find(u, uu, i, n, vtol, hint):
-    """Cell of contact i's Stribeck table (knots uu[i, :n]) holding slip u: -1 below the table, n - 1
-    above it, else j with uu[j] <= u < uu[j + 1]; and the knot u sits on (within vtol), or -1. On a
-    knot the cell is the one above it (``_psi_terms`` picks the side the motion takes). ``hint``: the
-    cell of the last call (slips move a cell at a time between events: checked first)."""
-    if u < uu[i, 0] - vtol:
+def _knot_cell(u, knots, i, n, vtol, hint):
+    """Cell of a Stribeck table (knots ``knots[:n]``) holding slip u: -1 below the table, n - 1 above
+    it, else j with knots[j] <= u < knots[j + 1]; and the knot u sits on (within vtol), or -1. On a
+    knot the cell is the one above it (``_stribeck_terms`` picks the side the motion takes). ``hint``:
+    the cell of the last call (slips move a cell at a time between events: checked first)."""
+    if u < knots[i, 0] - vtol:
         return -1, -1
-    if u > uu[i, n - 1] + vtol:
+    if u > knots[i, n - 1] + vtol:
         return n - 1, -1
     lo = -1
     for j in (hint, hint - 1, hint + 1):
-        if 0 <= j < n - 1 and uu[i, j] <= u < uu[i, j + 1]:
+        if 0 <= j < n - 1 and knots[i, j] <= u < knots[i, j + 1]:
             lo = j
             break
     if lo < 0:
@@ -561,85 +795,91 @@ def _psi_find(u, uu, i, n, vtol, hint):
         hi = n - 1
         while hi - lo > 1:
             mid = (lo + hi) // 2
-            if uu[i, mid] <= u:
+            if knots[i, mid] <= u:
                 lo = mid
             else:
                 hi = mid
-        if u >= uu[i, hi]:
+        if u >= knots[i, hi]:
             lo = hi
     for q in (lo, lo + 1):
-        if q < n and abs(u - uu[i, q]) <= vtol:
+        if q < n and abs(u - knots[i, q]) <= vtol:
             return q, q
     return lo, -1
 
 
-@njit(cache=True, inline="always", error_model="numpy")
-def _psi_add(k, D, i, j, s, sc, uu, vv, n):
+@njit(cache=True, error_model="numpy")
+def _stribeck_cell_terms(table, step, S, i, j, s):
     """Contact i's Stribeck term on cell j as (dA, dbeta, db) of G (see ``_coeffs``): affine in the slip,
     so the flow stays in closed form; constant beyond the table."""
+    sc = S.scale[step.k, i]
+    uu, vv, n = S.knot_slip, S.knot_psi, S.n_knots[i]
     if j < 0:
         return sc * vv[i, 0], 0.0, 0.0
     if j >= n - 1:
         return sc * vv[i, n - 1], 0.0, 0.0
     o = _CW * i
     m = (vv[i, j + 1] - vv[i, j]) / (uu[i, j + 1] - uu[i, j])
-    return sc * (vv[i, j] + m * (D[k, o + _W0] + D[k, o + _SIG] * s - uu[i, j])), sc * m * D[k, o + _SIG], -sc * m
+    return (
+        sc * (vv[i, j] + m * (table[step.k, o + _W0] + table[step.k, o + _SIG] * s - uu[i, j])),
+        sc * m * table[step.k, o + _SIG],
+        -sc * m,
+    )
 
 
-@njit(cache=True, inline="always")
-def _breaks(k, D, i):
-    """Contact i (or the group it is tied to) has a breakpoint at zero slip on step k."""
-    return D[k, _CW * int(D[k, _CW * i + _REP]) + _BP] != 0.0
+@njit(cache=True)
+def _breaks(table, step, i):
+    """Contact i (or the group it is tied to) has a breakpoint at zero slip on the step."""
+    k = step.k
+    return table[k, _CW * int(table[k, _CW * i + _REP]) + _BP] != 0.0
 
 
-@njit(cache=True, inline="always")
-def _same_line(k, D, P, i, z):
+@njit(cache=True)
+def _same_line(table, step, i, z):
     """Contact i is breakpoint z, or tied to it (a tied contact carries its group's line bit for bit)."""
     if i == z:
         return True
-    if z < 0 or z >= P:
+    if z < 0 or z >= step.P:
         return False
-    return D[k, _CW * i + _W0] == D[k, _CW * z + _W0] and D[k, _CW * i + _SIG] == D[k, _CW * z + _SIG]
+    k = step.k
+    return table[k, _CW * i + _W0] == table[k, _CW * z + _W0] and table[k, _CW * i + _SIG] == table[k, _CW * z + _SIG]
 
 
 @njit(cache=True, error_model="numpy")
-def _psi_terms(v, s, k, D, P, R, z1, s1, z2, s2, S, vdot, A, beta, b):
+def _stribeck_terms(v, s, table, step, sides, S, vdot, A, beta, b):
     """Add every Stribeck term to G = A + beta t - b v at (v, s), each on the table cell its slip is in
     (recorded in S's ``cell`` and ``knot``). A slip on a knot takes the cell it moves into: G is
     continuous there, so its value decides the rate (``vdot``, the barycentre's acceleration, when
     it is prescribed, as while a contact sticks; NaN: G itself), or the side of a zero-slip breakpoint."""
-    _, sps, psu, psv, psn, cell, knot = S
-    vtol = D[k, _col(P, R, _VTOL)]
-    for i in range(P):
-        sc = sps[k, i]
+    k = step.k
+    cell, knot = S.cell, S.knot
+    vtol = _get(table, step, _VTOL)
+    for i in range(step.P):
         knot[i] = -1
-        if sc == 0.0:
+        if S.scale[step.k, i] == 0.0:
             continue
         o = _CW * i
-        n = psn[i]
-        j, q = _psi_find(v + D[k, o + _W0] + D[k, o + _SIG] * s, psu, i, n, vtol, cell[i])
+        j, q = _knot_cell(v + table[k, o + _W0] + table[k, o + _SIG] * s, S.knot_slip, i, S.n_knots[i], vtol, cell[i])
         cell[i] = j
         knot[i] = q
-        dA, dbeta, db = _psi_add(k, D, i, j, s, sc, psu, psv, n)
+        dA, dbeta, db = _stribeck_cell_terms(table, step, S, i, j, s)
         A += dA
         beta += dbeta
         b += db
     gval = A - b * v
-    for i in range(P):
+    for i in range(step.P):
         q = knot[i]
         if q < 0:
             continue
-        sig = D[k, _CW * i + _SIG]
-        if _same_line(k, D, P, i, z1) and s1 != 0:  # at (or tied to) a breakpoint v sits on: its side
-            down = s1 < 0
-        elif _same_line(k, D, P, i, z2) and s2 != 0:
-            down = s2 < 0
+        sig = table[k, _CW * i + _SIG]
+        if _same_line(table, step, i, sides.on1) and sides.side1 != 0:  # at (or tied to) a breakpoint v sits on: its side
+            down = sides.side1 < 0
+        elif _same_line(table, step, i, sides.on2) and sides.side2 != 0:
+            down = sides.side2 < 0
         else:
             down = ((vdot if vdot == vdot else gval) + sig) < 0.0
         if down:
-            sc, n = sps[k, i], psn[i]
-            dA, dbeta, db = _psi_add(k, D, i, cell[i], s, sc, psu, psv, n)
-            uA, ubeta, ub = _psi_add(k, D, i, q - 1, s, sc, psu, psv, n)
+            dA, dbeta, db = _stribeck_cell_terms(table, step, S, i, cell[i], s)
+            uA, ubeta, ub = _stribeck_cell_terms(table, step, S, i, q - 1, s)
             A += uA - dA
             beta += ubeta - dbeta
             b += ub - db
@@ -648,166 +888,189 @@ def _psi_terms(v, s, k, D, P, R, z1, s1, z2, s2, S, vdot, A, beta, b):
 
 
 @njit(cache=True)
-def _psi_bounds(i, S):
+def _knot_bounds(i, S):
     """Knots bounding contact i's current Stribeck cell: (lower, upper) indices, -1 where there is none."""
-    _, _, _, _, psn, cell, _ = S
-    j = cell[i]
-    return (j if j >= 0 else -1), (j + 1 if j + 1 <= psn[i] - 1 else -1)
+    j = S.cell[i]
+    return (j if j >= 0 else -1), (j + 1 if j + 1 <= S.n_knots[i] - 1 else -1)
 
 
 @njit(cache=True, inline="always")
-def _side(u, idx, z1, s1, z2, s2):
-    """Which side of its zero slip breakpoint idx is on: chosen for the breakpoints v sits on (z1, z2)."""
-    if idx == z1:
-        return s1
-    if idx == z2:
-        return s2
+def _side(u, idx, sides):
+    """Which side of its zero slip breakpoint idx is on: chosen for the breakpoints v sits on."""
+    if idx == sides.on1:
+        return sides.side1
+    if idx == sides.on2:
+        return sides.side2
     if u > 0.0:
         return 1
     if u < 0.0:
         return -1
-    return s1 if s1 != 0 else 1
+    return sides.side1 if sides.side1 != 0 else 1
 
 
 @njit(cache=True, error_model="numpy")
-def _ramp_interval(v, k, D, P, R, z1, s1, z2, s2):
-    """Ramp interval J of v on step k (between breakpoints J - 1 and J): a breakpoint v sits on (z1,
-    z2) takes its side; a breakpoint v equals otherwise takes side s1 (above when s1 is 0)."""
-    m = int(D[k, _col(P, R, _NRAMP)])
-    if P <= z1 < P + m:
-        return z1 - P + (1 if s1 > 0 else 0)
-    if P <= z2 < P + m:
-        return z2 - P + (1 if s2 > 0 else 0)
+def _ramp_interval(v, table, step, sides):
+    """Ramp interval J of v on the step (between breakpoints J - 1 and J): a breakpoint v sits on takes
+    its side; a breakpoint v equals otherwise takes ``side1`` (above when it is 0)."""
+    k, P, _ = step
+    m = int(_get(table, step, _NRAMP))
+    if P <= sides.on1 < P + m:
+        return sides.on1 - P + (1 if sides.side1 > 0 else 0)
+    if P <= sides.on2 < P + m:
+        return sides.on2 - P + (1 if sides.side2 > 0 else 0)
     lo = 0
     hi = m
     while lo < hi:
         mid = (lo + hi) // 2
-        if D[k, _ramp_u(P, mid)] < v:
+        if table[k, _ramp_u(P, mid)] < v:
             lo = mid + 1
         else:
             hi = mid
-    if lo < m and D[k, _ramp_u(P, lo)] == v and s1 >= 0:
+    if lo < m and table[k, _ramp_u(P, lo)] == v and sides.side1 >= 0:
         lo += 1
     return lo
 
 
 @njit(cache=True, error_model="numpy")
-def _coeffs(v, s, k, D, P, R, z1, s1, z2, s2, X):
-    """G without its Stribeck terms near (v, s) on step k: (A, beta, b) with G(v', s + t) = A + beta t - b v'
+def _coeffs(v, s, table, step, sides, general):
+    """G without its Stribeck terms near (v, s) on the step: (A, beta, b) with G(v', s + t) = A + beta t - b v'
     while no slip changes sign.
 
-    Breakpoints are numbered: contact i, then ramp breakpoint j as P + j; those v sits on (z1, z2)
-    take the sides s1, s2. Costs the contacts with a breakpoint plus a binary search in the ramps.
-    ``X``: None for a plain chain (no ramps, no folded contacts: a compile-time branch keeps its
+    Breakpoints are numbered: contact i, then ramp breakpoint j as P + j; those v sits on (``sides``)
+    take their sides. Costs the contacts with a breakpoint plus a binary search in the ramps.
+    ``general``: None for a plain chain (no ramps, no folded contacts: a compile-time branch keeps its
     loop lean), else 1."""
-    if X is None:
-        A = D[k, _col(P, R, _LOAD)]
+    k = step.k
+    if general is None:
+        A = _get(table, step, _LOAD)
         beta = 0.0
         b = 0.0
     else:
-        A = D[k, _col(P, R, _LOAD)] + D[k, _col(P, R, _A0)] + D[k, _col(P, R, _BETA0)] * s
-        beta = D[k, _col(P, R, _BETA0)]
-        b = D[k, _col(P, R, _B0)]
-    for n in range(_n_scanned(k, D, P, R, X)):
-        i = _scanned(k, D, P, R, n, X)
+        A = _get(table, step, _LOAD) + _get(table, step, _A0) + _get(table, step, _BETA0) * s
+        beta = _get(table, step, _BETA0)
+        b = _get(table, step, _B0)
+    for n in range(_n_scanned(table, step, general)):
+        i = _scanned(table, step, n, general)
         o = _CW * i
-        if D[k, o + _BP] == 0.0:
+        if table[k, o + _BP] == 0.0:
             continue
-        w0 = D[k, o + _W0]
-        sig = D[k, o + _SIG]
-        if _side(v + w0 + sig * s, i, z1, s1, z2, s2) > 0:
-            A -= D[k, o + _MP] + D[k, o + _CP] * (w0 + sig * s)
-            beta -= D[k, o + _CP] * sig
-            b += D[k, o + _CP]
+        w0 = table[k, o + _W0]
+        sig = table[k, o + _SIG]
+        if _side(v + w0 + sig * s, i, sides) > 0:
+            A -= table[k, o + _MP] + table[k, o + _CP] * (w0 + sig * s)
+            beta -= table[k, o + _CP] * sig
+            b += table[k, o + _CP]
         else:
-            A += D[k, o + _MM] - D[k, o + _CM] * (w0 + sig * s)
-            beta -= D[k, o + _CM] * sig
-            b += D[k, o + _CM]
-    if X is not None and R > 0:
-        ra, rb = _ramp_force(k, D, P, R, _ramp_interval(v, k, D, P, R, z1, s1, z2, s2))
+            A += table[k, o + _MM] - table[k, o + _CM] * (w0 + sig * s)
+            beta -= table[k, o + _CM] * sig
+            b += table[k, o + _CM]
+    if general is not None and step.R > 0:
+        ra, rb = _ramp_force(table, step, _ramp_interval(v, table, step, sides))
         A += ra
         b += rb
     return A, beta, b
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _G(v, s, k, D, P, R, z1, s1, z2, s2, S, vdot, X):
+def _G(v, s, table, step, sides, S, vdot, general):
     """G near (v, s) as ``_coeffs``, Stribeck terms included (while no Stribeck slip leaves its table
-    cell). ``S``: the Stribeck data (``_run``); ``vdot``: see ``_psi_terms``."""
-    A, beta, b = _coeffs(v, s, k, D, P, R, z1, s1, z2, s2, X)
+    cell). ``S``: the ``Stribeck`` data, or None without; ``vdot``: see ``_stribeck_terms``."""
+    A, beta, b = _coeffs(v, s, table, step, sides, general)
     if S is not None:
-        return _psi_terms(v, s, k, D, P, R, z1, s1, z2, s2, S, vdot, A, beta, b)
+        return _stribeck_terms(v, s, table, step, sides, S, vdot, A, beta, b)
     return A, beta, b
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _slip(fc, g, beta, b, sig, t):
-    """Slip after t of free flow (v' = a + beta t - b v, g = a - b v now) relative to a breakpoint
-    moving at -sig, and its rate: (f(t), f'(t)) with f(0) = fc."""
-    e, p1, p2, _ = _flow_coefficients(b, t)
-    return fc + g * p1 + beta * p2 + sig * t, g * e + beta * p1 + sig
+def _slip(fc, flow, sig, t):
+    """Slip after t of free ``flow`` relative to a breakpoint moving at -sig, and its rate: (f(t), f'(t))
+    with f(0) = fc."""
+    e, p1, p2, _ = _flow_coefficients(flow.b, t)
+    return fc + flow.g * p1 + flow.beta * p2 + sig * t, flow.g * e + flow.beta * p1 + sig
 
 
-@njit(cache=True, error_model="numpy")
-def _next_root(fc, g, beta, b, sig, tmax, on):
-    """First time in (0, tmax] the slip f (see ``_slip``) vanishes, inf if none. ``on``: f(0) = 0 now
-    and the crossing at 0 does not count. f'' has one sign, so f has at most two roots: the ends
-    and the extremum bracket them; a safeguarded Newton iteration solves the bracket."""
-    if b == 0.0 and beta == 0.0:
-        rate = g + sig
-        if on or rate == 0.0:
-            return _INF
-        t = -fc / rate
-        return t if 0.0 < t <= tmax else _INF
-    if not on and fc != 0.0:
-        # |f'| <= |g| e + |beta| p1 + |sig| on [0, tmax] (e, p1 at their largest): a slip farther than
-        # that rate can carry it has no root here, and most candidates (far knots) end without a search
-        if b >= 0.0:
-            reach = (abs(g) + abs(beta) * tmax + abs(sig)) * tmax
-        else:
-            em1 = math.expm1(-b * tmax)
-            reach = (abs(g) * (1.0 + em1) + abs(beta) * em1 / -b + abs(sig)) * tmax
-        if abs(fc) > reach * (1.0 + 1e-12):
-            return _INF
-    fend, _ = _slip(fc, g, beta, b, sig, tmax)
-    tstar = -1.0
+@njit(cache=True, inline="always", error_model="numpy")
+def _out_of_reach(fc, flow, sig, tmax):
+    """Whether a slip fc is farther from zero than the flow can carry it within tmax:
+    |f'| <= |g| e + |beta| p1 + |sig| on [0, tmax] (e, p1 at their largest)."""
+    g, beta, b = flow
+    if b >= 0.0:
+        reach = (abs(g) + abs(beta) * tmax + abs(sig)) * tmax
+    else:
+        em1 = math.expm1(-b * tmax)
+        reach = (abs(g) * (1.0 + em1) + abs(beta) * em1 / -b + abs(sig)) * tmax
+    return abs(fc) > reach * (1.0 + 1e-12)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _extremum(flow, sig):
+    """The time the slip's rate vanishes (its one extremum), or -1.0 when it has none ahead."""
+    g, beta, b = flow
     if b != 0.0:
         den = g - beta / b
         num = -(sig + beta / b)
         if den != 0.0 and num / den > 0.0:
-            tstar = -math.log(num / den) / b
-    elif beta != 0.0:
-        tstar = -(g + sig) / beta
+            return -math.log(num / den) / b
+        return -1.0
+    if beta != 0.0:
+        return -(g + sig) / beta
+    return -1.0
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _bracket(fc, flow, sig, tmax, on):
+    """A bracket (lo, f(lo), hi) of the slip's first root in (0, tmax], or the root itself as (t, 0, t)
+    when an end or the extremum hits it exactly; (-1, 0, -1) when there is none."""
+    fend, _ = _slip(fc, flow, sig, tmax)
+    tstar = _extremum(flow, sig)
     if on or fc == 0.0:
         # the slip leaves zero; it comes back only after its extremum, and an extremum within round-off
         # of now is a tangential departure (a release at the friction limit), not a return
         if not (1e-12 * tmax < tstar < tmax):
-            return _INF
-        fs, _ = _slip(fc, g, beta, b, sig, tstar)
+            return -1.0, 0.0, -1.0
+        fs, _ = _slip(fc, flow, sig, tstar)
         if fs == 0.0:
-            return tstar
+            return tstar, 0.0, tstar
         if fend == 0.0:
-            return tmax
+            return tmax, 0.0, tmax
         if (fs > 0.0) == (fend > 0.0):
+            return -1.0, 0.0, -1.0
+        return tstar, fs, tmax
+    if fend == 0.0:
+        return tmax, 0.0, tmax
+    if (fend > 0.0) != (fc > 0.0):
+        return 0.0, fc, tmax
+    if 0.0 < tstar < tmax:
+        fs, _ = _slip(fc, flow, sig, tstar)
+        if fs == 0.0:
+            return tstar, 0.0, tstar
+        if (fs > 0.0) == (fc > 0.0):
+            return -1.0, 0.0, -1.0
+        return 0.0, fc, tstar
+    return -1.0, 0.0, -1.0
+
+
+@njit(cache=True, error_model="numpy")
+def _next_root(fc, flow, sig, tmax, on):
+    """First time in (0, tmax] the slip f (see ``_slip``) vanishes, inf if none. ``on``: f(0) = 0 now
+    and the crossing at 0 does not count. f'' has one sign, so f has at most two roots: the ends
+    and the extremum bracket them (``_bracket``); a safeguarded Newton iteration solves the bracket."""
+    if flow.b == 0.0 and flow.beta == 0.0:
+        rate = flow.g + sig
+        if on or rate == 0.0:
             return _INF
-        lo, flo, hi = tstar, fs, tmax
-    else:
-        if fend == 0.0:
-            return tmax
-        if (fend > 0.0) != (fc > 0.0):
-            lo, flo, hi = 0.0, fc, tmax
-        elif 0.0 < tstar < tmax:
-            fs, _ = _slip(fc, g, beta, b, sig, tstar)
-            if fs == 0.0:
-                return tstar
-            if (fs > 0.0) == (fc > 0.0):
-                return _INF
-            lo, flo, hi = 0.0, fc, tstar
-        else:
-            return _INF
+        t = -fc / rate
+        return t if 0.0 < t <= tmax else _INF
+    if not on and fc != 0.0 and _out_of_reach(fc, flow, sig, tmax):
+        return _INF  # most candidates (far knots) end here, without a search
+    lo, flo, hi = _bracket(fc, flow, sig, tmax, on)
+    if hi < 0.0:
+        return _INF
+    if lo == hi:
+        return hi
     t = 0.5 * (lo + hi)
     for _ in range(60):
-        ft, dft = _slip(fc, g, beta, b, sig, t)
+        ft, dft = _slip(fc, flow, sig, t)
         if ft == 0.0:
             return t
         if (ft > 0.0) == (flo > 0.0):
@@ -821,294 +1084,87 @@ def _next_root(fc, g, beta, b, sig, tmax, on):
     return hi
 
 
-@njit(cache=True, inline="always")
-def _line(k, D, P, q):
-    """Breakpoint q on step k as a zero-slip velocity -(w0 + sig t): (w0, sig, w at the step end)."""
+@njit(cache=True)
+def _line(table, step, q):
+    """Breakpoint q on the step as a zero-slip velocity -(w0 + sig t): (w0, sig, w at the step end)."""
+    k, P, _ = step
     if q < P:
         o = _CW * q
-        return D[k, o + _W0], D[k, o + _SIG], D[k, o + _W1]
-    end = -D[k, _ramp_u(P, q - P)]
+        return table[k, o + _W0], table[k, o + _SIG], table[k, o + _W1]
+    end = -table[k, _ramp_u(P, q - P)]
     return end, 0.0, end
 
 
 @njit(cache=True, error_model="numpy")
-def _stuck_contact(v, kp, D, P):
+def _stuck_contact(v, table, kp, P):
     """The contact that sticks at the end of step kp (v = -w_i there, with dry friction), or -1."""
     for i in range(P):
         o = _CW * i
-        if D[kp, o + _MP] + D[kp, o + _MM] > 0.0 and v + D[kp, o + _W1] == 0.0:
+        if table[kp, o + _MP] + table[kp, o + _MM] > 0.0 and v + table[kp, o + _W1] == 0.0:
             return i
     return -1
 
 
-@njit(cache=True, inline="always")
-def _sticks(k, D, P, R, c, gp, gm, sig):
+@njit(cache=True)
+def _sticks(table, step, c, gp, gm, sig):
     """Breakpoint c sticks: G jumps there (G^- > G^+; a contact needs dry friction) and -w_c' = -sig
     lies in [G^+, G^-], the accelerations with c slipping forward and backward, within the step's
     round-off (a cycle held with the friction exactly at its limit sticks whatever the last bit says)."""
-    if c < P and D[k, _CW * c + _MP] + D[k, _CW * c + _MM] <= 0.0:
+    k = step.k
+    if c < step.P and table[k, _CW * c + _MP] + table[k, _CW * c + _MM] <= 0.0:
         return False
-    atol = D[k, _col(P, R, _ATOL)]
+    atol = _get(table, step, _ATOL)
     # a real jump (not round-off at a ramp end, where G is continuous) and -w' inside it
     return gm - gp > atol and gp - atol <= -sig <= gm + atol
 
 
 @njit(cache=True, error_model="numpy")
-def _holds(v, s, k, D, P, R, c, j, sj, S, X):
-    """Whether breakpoint c can stick at (v, s) (breakpoint j, also at zero slip, on side sj)."""
-    _, sig, _ = _line(k, D, P, c)
-    Ap, _, bp = _G(v, s, k, D, P, R, c, 1, j, sj, S, -sig, X)
-    Am, _, bm = _G(v, s, k, D, P, R, c, -1, j, sj, S, -sig, X)
-    return _sticks(k, D, P, R, c, Ap - bp * v, Am - bm * v, sig)
+def _holds(v, s, table, step, c, other, S, general):
+    """Whether breakpoint c can stick at (v, s), with breakpoint ``other`` = (index, side) also at zero slip."""
+    _, sig, _ = _line(table, step, c)
+    Ap, _, bp = _G(v, s, table, step, Sides(c, 1, other[0], other[1]), S, -sig, general)
+    Am, _, bm = _G(v, s, table, step, Sides(c, -1, other[0], other[1]), S, -sig, general)
+    return _sticks(table, step, c, Ap - bp * v, Am - bm * v, sig)
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _start_hit(v, k, D, P, R, vtol, X):
-    """The breakpoint whose zero-slip velocity v is within vtol of at the start of step k (the first
-    such contact, else the nearest ramp breakpoint), or -1."""
-    for n in range(_n_scanned(k, D, P, R, X)):
-        i = _scanned(k, D, P, R, n, X)
-        if D[k, _CW * i + _BP] != 0.0 and abs(v + D[k, _CW * i + _W0]) <= vtol:
+def _start_hit(v, table, step, general):
+    """The breakpoint whose zero-slip velocity v is within round-off of at the start of the step (the
+    first such contact, else the nearest ramp breakpoint), or -1."""
+    k, P, R = step
+    vtol = _get(table, step, _VTOL)
+    for n in range(_n_scanned(table, step, general)):
+        i = _scanned(table, step, n, general)
+        if table[k, _CW * i + _BP] != 0.0 and abs(v + table[k, _CW * i + _W0]) <= vtol:
             return i
-    if X is None or R == 0:
+    if general is None or R == 0:
         return -1
-    J = _ramp_interval(v, k, D, P, R, -1, 0, -1, 0)
+    J = _ramp_interval(v, table, step, NOWHERE)
     best = -1
     gap = vtol
     for j in (J - 1, J):
-        if 0 <= j < int(D[k, _col(P, R, _NRAMP)]):
-            x = abs(v - D[k, _ramp_u(P, j)])
+        if 0 <= j < int(_get(table, step, _NRAMP)):
+            x = abs(v - table[k, _ramp_u(P, j)])
             if x <= gap:
                 best, gap = P + j, x
     return best
 
 
 @njit(cache=True, error_model="numpy")
-def _step(v, k, kp, D, P, R, c, S, max_events, X):
-    """One step (its length h is in the table) from velocity v (kp: the previous step, periodically).
-
-    ``c``: the contact stuck at the end of step kp (or -1); ``S``: the Stribeck data (``_run``).
-    Free flight between events is ``v' = A + beta t - b v`` in closed form; an event is a
-    contact's slip reaching zero (its zero-slip velocity moves with the shape), a ramp end, or a
-    Stribeck slip reaching a knot of its table (G continuous: only its slope changes there).
-    At an event the contact passes (saltation ratio of the slip rates), or sticks: then
-    ``v = -w_c(t)`` until another breakpoint crosses it or (viscous laws) the friction can no
-    longer hold it; a crossing contact may take the stick over.
-    Returns (v1, integral of v, dv1/dv, status).
-    """
-    h = D[k, _col(P, R, _H)]
-    vtol = D[k, _col(P, R, _VTOL)]
-    n_events = _n_scanned(k, D, P, R, X)
-    s = 0.0
-    x = 0.0
-    d = 1.0
-    stuck = -1
-    z1 = -1
-    s1 = 0
-    z2 = -1
-    s2 = 0
-    if c >= 0:
-        # carried across the node when the jump of w there is one a stuck contact can follow (|dw| <= h G_max:
-        # the reconstruction of a smooth shape; not a kink of the shape, where the contact must slip) and the
-        # friction holds it
-        o = _CW * c
-        jump = D[k, o + _W0] - D[kp, o + _W1]
-        vc = -D[k, o + _W0]
-        small = (jump if jump > 0.0 else -jump) <= h * D[k, _col(P, R, _GMAX)] and D[k, _col(P, R, _KINK)] == 0.0
-        if small and _holds(vc, 0.0, k, D, P, R, c, -1, 0, S, X):
-            stuck = c
-            v = vc
-            d = 0.0
-    if stuck < 0:
-        # a step may start exactly at a zero-slip velocity (where the last one stuck): decide there
-        # (within round-off of its zero-slip velocity counts as on it, then exactly on it)
-        q = _start_hit(v, k, D, P, R, vtol, X)
-        if q >= 0:
-            v = -_line(k, D, P, q)[0]
-            s1, _ = _arrive(v, 0.0, k, D, P, R, q, S, X)
-            if s1 == 0:
-                stuck = q
-                d = 0.0
-            else:
-                z1 = q
-    for _ in range(max_events):
-        if stuck >= 0:
-            w0c, sc, w1c = _line(k, D, P, stuck)
-            Ap, bep, bp = _G(v, s, k, D, P, R, stuck, 1, z2, s2, S, -sc, X)
-            Am, bem, bm = _G(v, s, k, D, P, R, stuck, -1, z2, s2, S, -sc, X)
-            gp = Ap - bp * v
-            gm = Am - bm * v
-            r = -sc
-            t_ev = h - s
-            ev = EV_END
-            # viscous parts change the friction bounds along v = -w_c(t): they may stop holding
-            dgp = bep + bp * sc
-            dgm = bem + bm * sc
-            if dgp > 0.0:
-                t = (r - gp) / dgp
-                if 0.0 < t < t_ev:
-                    t_ev, ev = t, EV_RELEASE_FORWARD
-            if dgm < 0.0:
-                t = (r - gm) / dgm
-                if 0.0 < t < t_ev:
-                    t_ev, ev = t, EV_RELEASE_BACKWARD
-            for n in range(n_events):
-                j = _scanned(k, D, P, R, n, X)
-                oj = _CW * j
-                if j == stuck or j == z2 or D[k, oj + _BP] == 0.0:
-                    continue
-                rate = D[k, oj + _SIG] - sc
-                if rate != 0.0:
-                    t = -((D[k, oj + _W0] - w0c) + rate * s) / rate
-                    if 0.0 < t < t_ev:
-                        t_ev, ev = t, j
-            if X is not None and sc != 0.0 and R > 0:
-                # v = -w_c(t) moves one way: the next ramp breakpoint ahead of it
-                up = 1 if -sc > 0.0 else -1
-                j = _ramp_interval(v, k, D, P, R, -1, up, z2, s2) - (0 if up > 0 else 1)
-                if 0 <= j < int(D[k, _col(P, R, _NRAMP)]) and P + j != z2:
-                    t = (v - D[k, _ramp_u(P, j)]) / sc
-                    if 0.0 < t < t_ev:
-                        t_ev, ev = t, P + j
-            if S is not None:
-                # other Stribeck slips move linearly along v = -w_c(t): the next knot they reach
-                for j in range(P):
-                    rate = D[k, _CW * j + _SIG] - sc
-                    if j == stuck or S[1][k, j] == 0.0 or rate == 0.0:
-                        continue
-                    u = v + D[k, _CW * j + _W0] + D[k, _CW * j + _SIG] * s
-                    lo, up = _psi_bounds(j, S)
-                    for side, q in ((0, lo), (1, up)):
-                        if q >= 0 and S[6][j] != q and not (_breaks(k, D, j) and abs(S[2][j, q]) <= vtol):
-                            t = (S[2][j, q] - u) / rate
-                            if 0.0 < t < t_ev:
-                                t_ev, ev = t, P + 2 * R + 2 * j + side
-            x -= (w0c + sc * (s + 0.5 * t_ev)) * t_ev
-            if ev == EV_END:
-                return -w1c, x, 0.0, STATUS_OK
-            s += t_ev
-            v = -(w0c + sc * s)
-            z2 = -1
-            if ev == EV_RELEASE_FORWARD or ev == EV_RELEASE_BACKWARD:
-                z1, s1 = stuck, (1 if ev == EV_RELEASE_FORWARD else -1)
-                stuck = -1
-                continue
-            if ev >= P + 2 * R:  # a Stribeck knot: G continuous, only its slope changes
-                continue
-            if ev >= P:  # a ramp end: G stays continuous, only its slope changes
-                z2, s2 = ev, (1 if -sc > 0.0 else -1)
-                continue
-            dj = 1 if D[k, _CW * ev + _SIG] > sc else -1  # ev's side if v keeps following the stuck one
-            if _holds(v, s, k, D, P, R, stuck, ev, dj, S, X):
-                z2, s2 = ev, dj
-                continue
-            if _holds(v, s, k, D, P, R, ev, stuck, -dj, S, X):
-                z2, s2 = stuck, -dj
-                stuck = ev
-                continue
-            # neither holds: both slip, on the sides whose slip rates agree with the motion
-            z1, z2 = stuck, ev
-            stuck = -1
-            _, sa, _ = _line(k, D, P, z1)
-            sb = D[k, _CW * z2 + _SIG]
-            s1, s2 = 1, 1
-            for sa_side, sb_side in ((1, 1), (-1, -1), (1, -1), (-1, 1)):
-                A, _, b = _G(v, s, k, D, P, R, z1, sa_side, z2, sb_side, S, np.nan, X)
-                gg = A - b * v
-                if (gg + sa) * sa_side > 0.0 and (gg + sb) * sb_side > 0.0:
-                    s1, s2 = sa_side, sb_side
-                    break
-            continue
-        # free flight
-        A, beta, b = _G(v, s, k, D, P, R, z1, s1, z2, s2, S, np.nan, X)
-        g = A - b * v
-        t_ev = h - s
-        ev = EV_END
-        for n in range(n_events):
-            i = _scanned(k, D, P, R, n, X)
-            o = _CW * i
-            if D[k, o + _BP] == 0.0:
-                continue
-            sig = D[k, o + _SIG]
-            t = _next_root(v + D[k, o + _W0] + sig * s, g, beta, b, sig, t_ev, i == z1 or i == z2)
-            if t < t_ev:
-                t_ev, ev = t, i
-        if X is not None and R > 0:
-            # the ramp breakpoints stand still over the step: v meets the nearest one below or above first
-            J = _ramp_interval(v, k, D, P, R, z1, s1, z2, s2)
-            for j in (J - 1, J):
-                if 0 <= j < int(D[k, _col(P, R, _NRAMP)]):
-                    q = P + j
-                    t = _next_root(v - D[k, _ramp_u(P, j)], g, beta, b, 0.0, t_ev, q == z1 or q == z2)
-                    if t < t_ev:
-                        t_ev, ev = t, q
-        if S is not None:
-            for i in range(P):
-                if S[1][k, i] == 0.0:
-                    continue
-                o = _CW * i
-                lo, up = _psi_bounds(i, S)
-                for side, q in ((0, lo), (1, up)):
-                    # a knot at zero slip of a breakpoint is that breakpoint's event (it may stick)
-                    if q >= 0 and not (_breaks(k, D, i) and abs(S[2][i, q]) <= vtol):
-                        on = S[6][i] == q
-                        fc = 0.0 if on else v + D[k, o + _W0] + D[k, o + _SIG] * s - S[2][i, q]
-                        t = _next_root(fc, g, beta, b, D[k, o + _SIG], t_ev, on)
-                        if t < t_ev:
-                            t_ev, ev = t, P + 2 * R + 2 * i + side
-        e, p1, p2, p3 = _flow_coefficients(b, t_ev)
-        x += v * t_ev + g * p2 + beta * p3
-        if ev == EV_END:
-            return v + g * p1 + beta * p2, x, d * e, STATUS_OK
-        if ev >= P + 2 * R:  # a Stribeck knot: lands exactly on it, no saltation (G continuous)
-            if S is not None:
-                i = (ev - P - 2 * R) // 2
-                lo, up = _psi_bounds(i, S)
-                s += t_ev
-                o = _CW * i
-                v = S[2][i, up if (ev - P - 2 * R) % 2 else lo] - (D[k, o + _W0] + D[k, o + _SIG] * s)
-            d *= e
-            z1 = -1
-            z2 = -1
-            continue
-        if ev < P:
-            sig = D[k, _CW * ev + _SIG]
-            rel = g * e + beta * p1 + sig  # slip rate on arrival
-            s += t_ev
-            v = -(D[k, _CW * ev + _W0] + sig * s)
-        else:
-            sig = 0.0
-            rel = g * e + beta * p1
-            s += t_ev
-            v = D[k, _ramp_u(P, ev - P)]
-        d *= e
-        z2 = -1
-        s1, after = _arrive(v, s, k, D, P, R, ev, S, X)
-        if s1 == 0:
-            stuck, z1 = ev, -1
-            d = 0.0
-            continue
-        z1 = ev
-        if rel != 0.0 and after != 0.0:
-            d *= after / rel  # saltation ratio: slip rates after and before the crossing
-    return v, x, d, STATUS_EVENTS
-
-
-@njit(cache=True, error_model="numpy")
-def _arrive(v, s, k, D, P, R, q, S, X):
+def _arrive(v, s, table, step, q, S, general):
     """At breakpoint q's zero-slip velocity v at time s: the side the motion leaves to (+1, -1), or 0
     when it sticks (G jumps across -w_q' there and the friction holds it), and the slip rate after."""
-    _, sig, _ = _line(k, D, P, q)
-    Ap, _, bp = _G(v, s, k, D, P, R, q, 1, -1, 0, S, np.nan, X)
+    _, sig, _ = _line(table, step, q)
+    Ap, _, bp = _G(v, s, table, step, Sides(q, 1, -1, 0), S, np.nan, general)
     gp = Ap - bp * v
-    atol = D[k, _col(P, R, _ATOL)]
+    atol = _get(table, step, _ATOL)
     if gp + sig > atol:  # clearly forward: it cannot stick
         return 1, gp + sig
-    Am, _, bm = _G(v, s, k, D, P, R, q, -1, -1, 0, S, np.nan, X)
+    Am, _, bm = _G(v, s, table, step, Sides(q, -1, -1, 0), S, np.nan, general)
     gm = Am - bm * v
     if gm + sig < -atol:
         return -1, gm + sig
-    if _sticks(k, D, P, R, q, gp, gm, sig):
+    if _sticks(table, step, q, gp, gm, sig):
         return 0, 0.0
     if gp + sig > 0.0:
         return 1, gp + sig
@@ -1117,14 +1173,270 @@ def _arrive(v, s, k, D, P, R, q, S, X):
     return 1, 0.0  # G + sig = 0 on both sides: it moves with its breakpoint
 
 
+@njit(cache=True, inline="always", error_model="numpy")
+def _enter(v, table, step, kp, c, S, general):
+    """The motion at the step's start from velocity v, ``c`` the contact stuck at the end of the step
+    before (kp) or -1: (v, dv/dv so far, the breakpoint stuck to or -1, the sides).
+
+    c stays stuck across the node when the jump of w there is one a stuck contact can follow
+    (|dw| <= h G_max: the reconstruction of a smooth shape; not a kink of the shape, where the contact
+    must slip) and the friction holds it. Else a step may start exactly at a zero-slip velocity (where
+    the last one stuck): within round-off of it counts as on it, then exactly on it, and it decides there."""
+    k = step.k
+    if c >= 0:
+        o = _CW * c
+        jump = table[k, o + _W0] - table[kp, o + _W1]
+        vc = -table[k, o + _W0]
+        small = (jump if jump > 0.0 else -jump) <= _get(table, step, _H) * _get(table, step, _GMAX) and _get(
+            table, step, _KINK
+        ) == 0.0
+        if small and _holds(vc, 0.0, table, step, c, (-1, 0), S, general):
+            return vc, 0.0, c, NOWHERE
+    q = _start_hit(v, table, step, general)
+    if q < 0:
+        return v, 1.0, -1, NOWHERE
+    v = -_line(table, step, q)[0]
+    side, _ = _arrive(v, 0.0, table, step, q, S, general)
+    if side == 0:
+        return v, 0.0, q, NOWHERE
+    return v, 1.0, -1, Sides(q, side, -1, 0)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _release_event(gp, gm, dgp, dgm, rate, t_ev):
+    """While a contact sticks, viscous parts change the friction bounds G^+ + dgp t, G^- + dgm t along
+    v = -w_c(t), which must keep ``rate`` (-w_c') between them: the first time one stops holding it
+    before t_ev, as (t, ``EV_RELEASE_...``), else (t_ev, ``EV_END``)."""
+    ev = EV_END
+    if dgp > 0.0:
+        t = (rate - gp) / dgp
+        if 0.0 < t < t_ev:
+            t_ev, ev = t, EV_RELEASE_FORWARD
+    if dgm < 0.0:
+        t = (rate - gm) / dgm
+        if 0.0 < t < t_ev:
+            t_ev, ev = t, EV_RELEASE_BACKWARD
+    return t_ev, ev
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _stuck_knot_event(v, s, table, step, stuck, S, t_ev, ev):
+    """While v = -w_c(t), the other Stribeck slips move linearly: the first knot one reaches before t_ev."""
+    k, P, _ = step
+    sc = table[k, _CW * stuck + _SIG]
+    vtol = _get(table, step, _VTOL)
+    for j in range(P):
+        rate = table[k, _CW * j + _SIG] - sc
+        if j == stuck or S.scale[step.k, j] == 0.0 or rate == 0.0:
+            continue
+        u = v + table[k, _CW * j + _W0] + table[k, _CW * j + _SIG] * s
+        lo, up = _knot_bounds(j, S)
+        for side, q in ((0, lo), (1, up)):
+            if q >= 0 and S.knot[j] != q and not (_breaks(table, step, j) and abs(S.knot_slip[j, q]) <= vtol):
+                t = (S.knot_slip[j, q] - u) / rate
+                if 0.0 < t < t_ev:
+                    t_ev, ev = t, _knot_event(step, j, side)
+    return t_ev, ev
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _stuck_event(v, s, table, step, stuck, sides, S, general):
+    """The next event while breakpoint ``stuck`` holds v = -w_c(t) from time s: its friction stops
+    holding it, another breakpoint crosses its line, or a Stribeck slip reaches a knot. (t, event)."""
+    k, P, R = step
+    w0c, sc, _ = _line(table, step, stuck)
+    on2, side2 = sides.on2, sides.side2
+    Ap, bep, bp = _G(v, s, table, step, Sides(stuck, 1, on2, side2), S, -sc, general)
+    Am, bem, bm = _G(v, s, table, step, Sides(stuck, -1, on2, side2), S, -sc, general)
+    t_ev, ev = _release_event(Ap - bp * v, Am - bm * v, bep + bp * sc, bem + bm * sc, -sc, _get(table, step, _H) - s)
+    for n in range(_n_scanned(table, step, general)):
+        j = _scanned(table, step, n, general)
+        oj = _CW * j
+        if j == stuck or j == on2 or table[k, oj + _BP] == 0.0:
+            continue
+        rate = table[k, oj + _SIG] - sc
+        if rate != 0.0:
+            t = -((table[k, oj + _W0] - w0c) + rate * s) / rate
+            if 0.0 < t < t_ev:
+                t_ev, ev = t, j
+    if general is not None and sc != 0.0 and R > 0:
+        # v = -w_c(t) moves one way: the next ramp breakpoint ahead of it
+        up = 1 if -sc > 0.0 else -1
+        j = _ramp_interval(v, table, step, Sides(-1, up, on2, side2)) - (0 if up > 0 else 1)
+        if 0 <= j < int(_get(table, step, _NRAMP)) and P + j != on2:
+            t = (v - table[k, _ramp_u(P, j)]) / sc
+            if 0.0 < t < t_ev:
+                t_ev, ev = t, P + j
+    if S is not None:
+        t_ev, ev = _stuck_knot_event(v, s, table, step, stuck, S, t_ev, ev)
+    return t_ev, ev
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _after_stuck(v, s, table, step, stuck, ev, sides, S, general):
+    """At event ``ev`` (not the step's end) of a stuck phase at (v, s): (the breakpoint stuck to or -1, sides).
+
+    A release frees the contact to the side it slips to; a ramp end or a knot changes G's slope only;
+    a crossing contact either passes (the stuck one holds), takes the stick over, or both slip, each to
+    the side its slip rate agrees with."""
+    on1, side1, side2 = sides.on1, sides.side1, sides.side2
+    if ev == EV_RELEASE_FORWARD or ev == EV_RELEASE_BACKWARD:
+        return -1, Sides(stuck, 1 if ev == EV_RELEASE_FORWARD else -1, -1, side2)
+    if _is_knot_event(step, ev):  # G continuous, only its slope changes
+        return stuck, Sides(on1, side1, -1, side2)
+    _, sc, _ = _line(table, step, stuck)
+    if ev >= step.P:  # a ramp end: G stays continuous, only its slope changes
+        return stuck, Sides(on1, side1, ev, 1 if -sc > 0.0 else -1)
+    dj = 1 if table[step.k, _CW * ev + _SIG] > sc else -1  # ev's side if v keeps following the stuck one
+    if _holds(v, s, table, step, stuck, (ev, dj), S, general):
+        return stuck, Sides(on1, side1, ev, dj)
+    if _holds(v, s, table, step, ev, (stuck, -dj), S, general):
+        return ev, Sides(on1, side1, stuck, -dj)
+    # neither holds: both slip, on the sides whose slip rates agree with the motion
+    sb = table[step.k, _CW * ev + _SIG]
+    for sa_side, sb_side in ((1, 1), (-1, -1), (1, -1), (-1, 1)):
+        both = Sides(stuck, sa_side, ev, sb_side)
+        A, _, b = _G(v, s, table, step, both, S, np.nan, general)
+        gg = A - b * v
+        if (gg + sc) * sa_side > 0.0 and (gg + sb) * sb_side > 0.0:
+            return -1, both
+    return -1, Sides(stuck, 1, ev, 1)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _free_knot_event(v, s, flow, table, step, S, t_ev, ev):
+    """In free flow, the first Stribeck slip to reach a knot of its table before t_ev."""
+    k = step.k
+    vtol = _get(table, step, _VTOL)
+    for i in range(step.P):
+        if S.scale[step.k, i] == 0.0:
+            continue
+        o = _CW * i
+        lo, up = _knot_bounds(i, S)
+        for side, q in ((0, lo), (1, up)):
+            # a knot at zero slip of a breakpoint is that breakpoint's event (it may stick)
+            if q >= 0 and not (_breaks(table, step, i) and abs(S.knot_slip[i, q]) <= vtol):
+                on = S.knot[i] == q
+                fc = 0.0 if on else v + table[k, o + _W0] + table[k, o + _SIG] * s - S.knot_slip[i, q]
+                t = _next_root(fc, flow, table[k, o + _SIG], t_ev, on)
+                if t < t_ev:
+                    t_ev, ev = t, _knot_event(step, i, side)
+    return t_ev, ev
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _free_event(v, s, flow, table, step, sides, S, general):
+    """The next event of free flow from (v, s): a slip reaching zero (contact or ramp breakpoint) or a
+    Stribeck knot, as (t, event); (time left, ``EV_END``) when none comes before the step's end."""
+    k, P, R = step
+    on1, on2 = sides.on1, sides.on2
+    t_ev = _get(table, step, _H) - s
+    ev = EV_END
+    for n in range(_n_scanned(table, step, general)):
+        i = _scanned(table, step, n, general)
+        o = _CW * i
+        if table[k, o + _BP] == 0.0:
+            continue
+        sig = table[k, o + _SIG]
+        t = _next_root(v + table[k, o + _W0] + sig * s, flow, sig, t_ev, i == on1 or i == on2)
+        if t < t_ev:
+            t_ev, ev = t, i
+    if general is not None and R > 0:
+        # the ramp breakpoints stand still over the step: v meets the nearest one below or above first
+        J = _ramp_interval(v, table, step, sides)
+        for j in (J - 1, J):
+            if 0 <= j < int(_get(table, step, _NRAMP)):
+                q = P + j
+                t = _next_root(v - table[k, _ramp_u(P, j)], flow, 0.0, t_ev, q == on1 or q == on2)
+                if t < t_ev:
+                    t_ev, ev = t, q
+    if S is not None:
+        t_ev, ev = _free_knot_event(v, s, flow, table, step, S, t_ev, ev)
+    return t_ev, ev
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _on_knot(v, s, ev, table, step, S):
+    """The velocity exactly on the knot event ``ev`` reaches at time s (v unchanged without Stribeck data)."""
+    if S is None:
+        return v
+    i = (ev - step.P - 2 * step.R) // 2
+    lo, up = _knot_bounds(i, S)
+    o = _CW * i
+    return S.knot_slip[i, up if (ev - step.P - 2 * step.R) % 2 else lo] - (table[step.k, o + _W0] + table[step.k, o + _SIG] * s)
+
+
+@njit(cache=True, error_model="numpy")
+def _step(v, table, step, kp, c, S, max_events, general):
+    """One step (its length h is in the table) from velocity v; ``kp``: the step before (periodically).
+
+    ``c``: the contact stuck at the end of that step (or -1); ``S``: the ``Stribeck`` data, or None.
+    Free flight between events is ``v' = A + beta t - b v`` in closed form; an event is a
+    contact's slip reaching zero (its zero-slip velocity moves with the shape), a ramp end, or a
+    Stribeck slip reaching a knot of its table (G continuous: only its slope changes there).
+    At an event the contact passes (saltation ratio of the slip rates), or sticks: then
+    ``v = -w_c(t)`` until another breakpoint crosses it or (viscous laws) the friction can no
+    longer hold it; a crossing contact may take the stick over.
+    Returns (v1, integral of v, dv1/dv, status).
+    """
+    v, d, stuck, sides = _enter(v, table, step, kp, c, S, general)
+    s = 0.0
+    x = 0.0
+    for _ in range(max_events):
+        if stuck >= 0:
+            t_ev, ev = _stuck_event(v, s, table, step, stuck, sides, S, general)
+            w0c, sc, w1c = _line(table, step, stuck)
+            x -= (w0c + sc * (s + 0.5 * t_ev)) * t_ev
+            if ev == EV_END:
+                return -w1c, x, 0.0, STATUS_OK
+            s += t_ev
+            v = -(w0c + sc * s)
+            stuck, sides = _after_stuck(v, s, table, step, stuck, ev, sides, S, general)
+            continue
+        A, beta, b = _G(v, s, table, step, sides, S, np.nan, general)
+        flow = Flow(A - b * v, beta, b)
+        t_ev, ev = _free_event(v, s, flow, table, step, sides, S, general)
+        e, p1, p2, p3 = _flow_coefficients(b, t_ev)
+        x += v * t_ev + flow.g * p2 + beta * p3
+        if ev == EV_END:
+            return v + flow.g * p1 + beta * p2, x, d * e, STATUS_OK
+        s += t_ev
+        d *= e
+        if _is_knot_event(step, ev):  # lands exactly on it, no saltation (G continuous)
+            v = _on_knot(v, s, ev, table, step, S)
+            sides = Sides(-1, sides.side1, -1, sides.side2)
+            continue
+        w0, sig, _ = _line(table, step, ev)
+        rel = flow.g * e + beta * p1 + sig  # slip rate on arrival
+        v = -(w0 + sig * s) if ev < step.P else table[step.k, _ramp_u(step.P, ev - step.P)]
+        side, after = _arrive(v, s, table, step, ev, S, general)
+        if side == 0:
+            stuck, d, sides = ev, 0.0, Sides(-1, 0, -1, sides.side2)
+            continue
+        sides = Sides(ev, side, -1, sides.side2)
+        if rel != 0.0 and after != 0.0:
+            d *= after / rel  # saltation ratio: slip rates after and before the crossing
+    return v, x, d, STATUS_EVENTS
+
+
 MODE_PLAIN = 0
 MODE_RECORD = 1  # keep every step's (v end, displacement, dv1/dv) in rec
 MODE_JOIN = 2  # record, and stop once the state equals the recorded one at a step end
 
 
+@njit(cache=True, inline="always")
+def _max_events(gait, P, R):
+    """Events a step may meet: each breakpoint a few times, and a Stribeck slip may sweep its whole table."""
+    n = 4 * (P + 2 * R) + 8
+    if gait.has_stribeck:
+        for i in range(P):
+            n += 4 * gait.n_knots[i]
+    return n
+
+
 @njit(cache=True, error_model="numpy")
-def _run(v, periods, D, stri, sps, psu, psv, psn, rec, mode):
-    """Integrate ``periods`` periods from v: (v end, displacement, dv/dv0, status).
+def _run(v, periods, gait, rec, mode):
+    """Integrate ``periods`` periods of ``gait`` (a ``Gait``) from v: (v end, displacement, dv/dv0, status).
 
     ``rec`` has shape (3, periods * N) (rows: v at each step end, the step's displacement,
     its dv1/dv); size 0 in ``MODE_PLAIN``. In ``MODE_JOIN`` (one period)
@@ -1134,31 +1446,30 @@ def _run(v, periods, D, stri, sps, psu, psv, psn, rec, mode):
     finite time an evaluation costs a few steps instead of a period. The record then
     describes this motion.
     """
-    P, R = _dims(D, sps)
-    n = D.shape[0]
-    max_events = 4 * (P + 2 * R) + 8
-    if stri:
-        for i in range(P):
-            max_events += 4 * psn[i]  # a slip may sweep a whole table within a step
-    # Stribeck data: the cell and knot of each slip, rewritten by every _G call; None (a compile-time
-    # branch: the dry path is compiled without any of it) when the gait has no Stribeck part
-    if stri:
-        S = (stri, sps, psu, psv, psn, np.zeros(P, dtype=np.int64), np.full(P, -1, dtype=np.int64))
-    else:  # never read (the dry _step gets None): no allocation for an evaluation that may last a few steps
-        S = (stri, sps, psu, psv, psn, psn, psn)
-    plain = D[0, _col(P, R, _PLAIN)] != 0.0  # a plain chain runs the lean compiled path
+    table = gait.table
+    n, P = gait.stribeck_scale.shape
+    R = (table.shape[1] - _GLOBAL - 2 - (_CW + 1) * P) // 6
+    max_events = _max_events(gait, P, R)
+    stribeck = gait.has_stribeck
+    # where each Stribeck slip is in its table, rewritten by every evaluation of G; the dry path is
+    # compiled without any of it (None: a compile-time branch) and allocates nothing
+    cell = np.zeros(P, dtype=np.int64) if stribeck else gait.n_knots
+    knot = np.full(P, -1, dtype=np.int64) if stribeck else gait.n_knots
+    S = Stribeck(gait.stribeck_scale, gait.knot_slip, gait.knot_psi, gait.n_knots, cell, knot)
+    plain = table[0, _col(P, R, _PLAIN)] != 0.0  # a plain chain runs the lean compiled path
     x = 0.0
     d = 1.0
     for q in range(periods):
         for k in range(n):
             kp = k - 1 if k > 0 else n - 1
-            c = _stuck_contact(v, kp, D, P)
-            if stri:
-                v, dx, dk, status = _step(v, k, kp, D, P, R, c, S, max_events, 1)
+            step = Step(k, P, R)
+            c = _stuck_contact(v, table, kp, P)
+            if stribeck:
+                v, dx, dk, status = _step(v, table, step, kp, c, S, max_events, 1)
             elif plain:
-                v, dx, dk, status = _step(v, k, kp, D, P, R, c, None, max_events, None)
+                v, dx, dk, status = _step(v, table, step, kp, c, None, max_events, None)
             else:
-                v, dx, dk, status = _step(v, k, kp, D, P, R, c, None, max_events, 1)
+                v, dx, dk, status = _step(v, table, step, kp, c, None, max_events, 1)
             if status != STATUS_OK:
                 return v, x, d, status
             x += dx
@@ -1180,8 +1491,9 @@ def _run(v, periods, D, stri, sps, psu, psv, psn, rec, mode):
 
 
 @njit(cache=True, error_model="numpy")
-def period_map_batch(gait, v0, D, stri, sps, psu, psv, psn):
-    """Poincare map for pairs (gait[j], v0[j]); returns arrays v(T), xbar(T) - xbar(0), dv(T)/dv(0), status."""
+def period_map_batch(gait, v0, tables):
+    """Poincare map for pairs (gait[j], v0[j]) of a batch's ``Tables``; returns arrays v(T),
+    xbar(T) - xbar(0), dv(T)/dv(0), status."""
     m = v0.shape[0]
     vT = np.empty(m)
     dx = np.empty(m)
@@ -1189,14 +1501,26 @@ def period_map_batch(gait, v0, D, stri, sps, psu, psv, psn):
     st = np.zeros(m, dtype=np.int64)
     none = np.empty((3, 0))
     for j in range(m):
-        g = gait[j]
-        vT[j], dx[j], dv[j], st[j] = _run(v0[j], 1, D[g], stri[g], sps[g], psu[g], psv[g], psn[g], none, MODE_PLAIN)
+        vT[j], dx[j], dv[j], st[j] = _run(v0[j], 1, gait_of(tables, gait[j]), none, MODE_PLAIN)
     return vT, dx, dv, st
 
 
+@njit(cache=True, inline="always", error_model="numpy")
+def _jump(v, vT, d, frac, gait, none):
+    """A Newton jump the share ``frac`` of the way to the fixed point the contraction d predicts from
+    (v, Phi(v) = vT), kept when the map still moves the same way there: (next v, frac, status);
+    a jump that would cross the fixed point is not taken (the orbit goes on to vT) and halves frac."""
+    g = vT - v
+    jump = v + frac * g / (1.0 - d)
+    vJ, _, _, st = _run(jump, 1, gait, none, MODE_PLAIN)
+    if (vJ - jump) * g > 0.0:
+        return jump, frac, st
+    return vT, frac * 0.5, st
+
+
 @njit(cache=True, error_model="numpy")
-def iterate_orbits(v0, v_lo, v_hi, v_tol, zero_tol, max_periods, accelerate, D, stri, sps, psu, psv, psn):
-    """Iterate the Poincare map of one gait from every v0 until each orbit settles.
+def iterate_orbits(v0, search, gait):
+    """Iterate the Poincare map of one ``Gait`` from every v0 until each orbit settles (``OrbitSearch``).
 
     An orbit settles when ``|Phi(v) - v| / (1 - Phi'(v)) <= v_tol`` (the distance to the fixed
     point the local linear model predicts), or exactly, when a contact stuck on the way
@@ -1204,62 +1528,65 @@ def iterate_orbits(v0, v_lo, v_hi, v_tol, zero_tol, max_periods, accelerate, D, 
     periods show about the same contraction (``Phi'`` within 10% of ``1 - Phi'``, same direction)
     jumps 9/10 of the way to the predicted fixed point; a jump that crosses it is undone and the next
     ones go half as far, so the orbit approaches its limit from the side it came from.
-    Returns v at the start of each period, shape (m, max_periods + 1) (NaN after settling; with
-    ``accelerate`` the jumps are in it), the limit, the displacement over the last period, the
-    periods used, whether settled exactly, whether settled, and the status. Every cycle lies in
-    the dissipation bounds ``[v_lo, v_hi]``: an orbit settles only there (far outside, one
-    period's change can vanish in round-off).
+    Every cycle lies in the dissipation bounds ``[v_lo, v_hi]``: an orbit settles only there (far
+    outside, one period's change can vanish in round-off). Returns ``Orbits`` (with ``accelerate``
+    the jumps are in its history).
     """
     m = v0.shape[0]
-    hist = np.full((m, max_periods + 1), np.nan)
+    n = search.max_periods
+    history = np.full((m, n + 1), np.nan)
     limit = np.empty(m)
-    disp = np.full(m, np.nan)
-    used = np.full(m, max_periods, dtype=np.int64)
+    displacement = np.full(m, np.nan)
+    periods = np.full(m, n, dtype=np.int64)
     exact = np.zeros(m, dtype=np.bool_)
-    done = np.zeros(m, dtype=np.bool_)
+    settled = np.zeros(m, dtype=np.bool_)
     none = np.empty((3, 0))
+    status = STATUS_OK
     for j in range(m):
-        v = v0[j]
-        hist[j, 0] = v
-        d_prev = np.nan
-        g_prev = 0.0
-        frac = 0.9 if accelerate else 0.0  # the share of the predicted way a jump takes; halved when one overshoots
-        for p in range(1, max_periods + 1):
-            vT, dx, d, st = _run(v, 1, D, stri, sps, psu, psv, psn, none, MODE_PLAIN)
-            if st != STATUS_OK:
-                return hist, limit, disp, used, exact, done, st
-            g = vT - v
-            settled = d == 0.0 and abs(g) <= zero_tol
-            inside = v_lo <= v <= v_hi
-            if inside and (settled or abs(g) / max(1.0 - min(d, 1.0), 1e-6) <= v_tol):
-                limit[j], disp[j], used[j], exact[j], done[j] = v, dx, p, settled, True
-                break
-            nxt = vT
-            if frac > 0.1 and d < 1.0 and g * g_prev > 0.0 and abs(d - d_prev) <= 0.1 * (1.0 - d):
-                jump = v + frac * g / (1.0 - d)
-                vJ, _, _, st = _run(jump, 1, D, stri, sps, psu, psv, psn, none, MODE_PLAIN)
-                if st != STATUS_OK:
-                    return hist, limit, disp, used, exact, done, st
-                if (vJ - jump) * g > 0.0:
-                    nxt = jump
-                else:
-                    frac *= 0.5
-            d_prev = d
-            g_prev = g
-            v = nxt
-            hist[j, p] = v
-        if not done[j]:
-            limit[j] = v
-    return hist, limit, disp, used, exact, done, STATUS_OK
+        status = _orbit(j, v0[j], search, gait, (history, limit, displacement, periods, exact, settled), none)
+        if status != STATUS_OK:
+            break
+    return Orbits(history, limit, displacement, periods, exact, settled, status)
 
 
 @njit(cache=True, error_model="numpy")
-def trajectory(v, periods, D, stri, sps, psu, psv, psn):
-    """Velocity and displacement at every step end over ``periods`` periods, and stuck contacts."""
-    P, _ = _dims(D, sps)
-    n = D.shape[0]
+def _orbit(j, v, search, gait, out, none):
+    """Orbit j of ``iterate_orbits`` from v, into row j of ``out`` (``Orbits``' arrays); returns the status."""
+    history, limit, displacement, periods, exact, done = out
+    history[j, 0] = v
+    d_prev = np.nan
+    g_prev = 0.0
+    frac = 0.9 if search.accelerate else 0.0  # the share of the predicted way a jump takes; halved when one overshoots
+    for p in range(1, search.max_periods + 1):
+        vT, dx, d, st = _run(v, 1, gait, none, MODE_PLAIN)
+        if st != STATUS_OK:
+            return st
+        g = vT - v
+        settled = d == 0.0 and abs(g) <= search.zero_tol
+        inside = search.v_lo <= v <= search.v_hi
+        if inside and (settled or abs(g) / max(1.0 - min(d, 1.0), 1e-6) <= search.v_tol):
+            limit[j], displacement[j], periods[j], exact[j], done[j] = v, dx, p, settled, True
+            return STATUS_OK
+        nxt = vT
+        if frac > 0.1 and d < 1.0 and g * g_prev > 0.0 and abs(d - d_prev) <= 0.1 * (1.0 - d):
+            nxt, frac, st = _jump(v, vT, d, frac, gait, none)
+            if st != STATUS_OK:
+                return st
+        d_prev = d
+        g_prev = g
+        v = nxt
+        history[j, p] = v
+    limit[j] = v
+    return STATUS_OK
+
+
+@njit(cache=True, error_model="numpy")
+def trajectory(v, periods, gait):
+    """Velocity and displacement at every step end over ``periods`` periods of a ``Gait``, and stuck contacts."""
+    table = gait.table
+    n, P = gait.stribeck_scale.shape
     rec = np.empty((3, periods * n))
-    _, _, _, status = _run(v, periods, D, stri, sps, psu, psv, psn, rec, MODE_RECORD)
+    _, _, _, status = _run(v, periods, gait, rec, MODE_RECORD)
     vs = np.empty(periods * n + 1)
     xs = np.empty(periods * n + 1)
     stuck = np.zeros((periods * n + 1, P), dtype=np.bool_)
@@ -1274,101 +1601,79 @@ def trajectory(v, periods, D, stri, sps, psu, psv, psn):
         held = False  # a contact at zero slip with dry friction (tied contacts share its line)
         for i in range(P):
             o = _CW * i
-            held = held or (D[k, o + _MP] + D[k, o + _MM] > 0.0 and vj + D[k, o + _W1] == 0.0)
+            held = held or (table[k, o + _MP] + table[k, o + _MM] > 0.0 and vj + table[k, o + _W1] == 0.0)
         for i in range(P):
-            stuck[j + 1, i] = held and vj + D[k, _CW * i + _W1] == 0.0
+            stuck[j + 1, i] = held and vj + table[k, _CW * i + _W1] == 0.0
     return vs, xs, stuck, status
 
 
-@njit(cache=True, error_model="numpy")
-def _phi(v, D, stri, sps, psu, psv, psn, rec, joined):
+@njit(cache=True, inline="always", error_model="numpy")
+def _phi(v, gait, rec, joined):
     """Poincare map inside a search: joins the previous evaluation's motion (``rec``) when it can."""
-    return _run(v, 1, D, stri, sps, psu, psv, psn, rec, MODE_JOIN if joined else MODE_RECORD)
+    return _run(v, 1, gait, rec, MODE_JOIN if joined else MODE_RECORD)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _outside(g, g_tol, want_low):
+    """g = Phi(v) - v says v lies outside the fixed-point interval, on the side searched."""
+    return g > g_tol if want_low else g < -g_tol
 
 
 @njit(cache=True, error_model="numpy")
-def _search_edge(lo, hi, want_low, g_tol, probe, max_periods, D, stri, sps, psu, psv, psn, rec):
+def _search_edge(lo, hi, want_low, search, gait, rec):
     """Edge of the fixed-point interval of a non-increasing g = Phi - id inside [lo, hi].
 
     ``want_low``: find alpha = inf{g <= g_tol} with g(lo) > g_tol; else beta = sup{g >= -g_tol}
-    with g(hi) < -g_tol. Newton proposals from the outer end, a probe just beyond each
-    proposal, bisection otherwise. ``rec`` holds a recorded motion of this gait.
+    with g(hi) < -g_tol. Newton proposals from the outer end, a probe a quarter of ``width_tol``
+    beyond each proposal, bisection otherwise. ``rec`` holds a recorded motion of this gait.
     Returns (edge, periods used, status).
     """
+    probe = 0.25 * search.width_tol
     used = 0
     out = lo if want_low else hi
     newton = True
     while hi - lo > probe:
-        if used >= max_periods:
+        if used >= search.max_periods:
             return 0.5 * (lo + hi), used, STATUS_PERIODS
+        cand = 0.5 * (lo + hi)
         if newton:
-            vT, _, d, _ = _phi(out, D, stri, sps, psu, psv, psn, rec, True)
+            vT, _, d, _ = _phi(out, gait, rec, True)
             used += 1
-            gv = vT - out
-            cand = out + gv / (1.0 - d) if d < 1.0 else 0.5 * (lo + hi)
-            if not (lo < cand < hi):
-                cand = 0.5 * (lo + hi)
-        else:
-            cand = 0.5 * (lo + hi)
-        vT, _, _, _ = _phi(cand, D, stri, sps, psu, psv, psn, rec, True)
+            if d < 1.0 and lo < out + (vT - out) / (1.0 - d) < hi:
+                cand = out + (vT - out) / (1.0 - d)
+        vT, _, _, _ = _phi(cand, gait, rec, True)
         used += 1
-        gc = vT - cand
-        outside = gc > g_tol if want_low else gc < -g_tol
-        if outside:
-            if want_low:
-                lo = cand
-            else:
-                hi = cand
+        if _outside(vT - cand, search.g_tol, want_low):
+            lo, hi = (cand, hi) if want_low else (lo, cand)
             out = cand
         else:
-            if want_low:
-                hi = cand
-            else:
-                lo = cand
+            lo, hi = (lo, cand) if want_low else (cand, hi)
             # probe just beyond the proposal: closes the bracket when the proposal was exact
             pr = cand - probe if want_low else cand + probe
             if lo < pr < hi:
-                vT, _, _, _ = _phi(pr, D, stri, sps, psu, psv, psn, rec, True)
+                vT, _, _, _ = _phi(pr, gait, rec, True)
                 used += 1
-                gp = vT - pr
-                if (gp > g_tol) if want_low else (gp < -g_tol):
-                    if want_low:
-                        lo = pr
-                    else:
-                        hi = pr
+                if _outside(vT - pr, search.g_tol, want_low):
+                    lo, hi = (pr, hi) if want_low else (lo, pr)
                     out = pr
         newton = not newton
     return hi if want_low else lo, used, STATUS_OK
 
 
 @njit(cache=True, error_model="numpy")
-def monotone_attractor(v_start, v_lo, v_hi, v_tol, g_tol, width_tol, max_periods, D, stri, sps, psu, psv, psn, rec):
-    """Attractor [alpha, beta] of a gait with monotone friction (g = Phi - id non-increasing).
-
-    Safeguarded Newton from ``v_start`` finds one fixed point; two probes at
-    ``+-width_tol / 2`` certify that the fixed-point interval is narrower than
-    ``width_tol``, else both edges are searched. Every evaluation after the first joins
-    the previous motion where it can (``MODE_JOIN``). ``rec``: scratch, shape (3, N).
-    Returns alpha, beta, displacement over the cycles from alpha and beta, Phi'(alpha),
-    residual, periods (Poincare-map evaluations), status.
-    """
-    lo = v_lo
-    hi = v_hi
+def _fixed_point(v_start, lo, hi, search, gait, rec):
+    """Safeguarded Newton on g = Phi - id inside [lo, hi] from v_start: (root or NaN, its displacement
+    over a period, Phi'(root), |g(root)|, the bracket it narrowed, periods used, status)."""
     v = v_start if lo < v_start < hi else 0.5 * (lo + hi)
     used = 0
-    root = np.nan
-    dx_root = 0.0
-    d_root = 1.0
-    res = np.inf
-    while used < max_periods:
-        vT, dx, d, st = _phi(v, D, stri, sps, psu, psv, psn, rec, used > 0)
+    while used < search.max_periods:
+        vT, dx, d, st = _phi(v, gait, rec, used > 0)
         used += 1
         if st != STATUS_OK:
-            return np.nan, np.nan, np.nan, np.nan, np.nan, np.inf, used, st
+            return np.nan, np.nan, np.nan, np.inf, lo, hi, used, st
         gv = vT - v
-        if abs(gv) <= v_tol:
-            root, dx_root, d_root, res = v, dx, d, abs(gv)
-            break
+        if abs(gv) <= search.v_tol:
+            return v, dx, d, abs(gv), lo, hi, used, STATUS_OK
         if gv > 0:
             lo = lo if lo > v else v
         else:
@@ -1377,86 +1682,79 @@ def monotone_attractor(v_start, v_lo, v_hi, v_tol, g_tol, width_tol, max_periods
         if not (lo < cand < hi):
             cand = 0.5 * (lo + hi)
         v = cand
-    if np.isnan(root):
-        return np.nan, np.nan, np.nan, np.nan, np.nan, np.inf, used, STATUS_PERIODS
-    eps = 0.5 * width_tol
-    vm, _, _, _ = _phi(root - eps, D, stri, sps, psu, psv, psn, rec, True)
-    vp, _, _, _ = _phi(root + eps, D, stri, sps, psu, psv, psn, rec, True)
+    return np.nan, 0.0, 1.0, np.inf, lo, hi, used, STATUS_PERIODS
+
+
+@njit(cache=True, error_model="numpy")
+def monotone_attractor(v_start, v_lo, v_hi, search, gait, rec):
+    """Attractor [alpha, beta] of a gait with monotone friction (g = Phi - id non-increasing), an ``Attractor``.
+
+    Safeguarded Newton from ``v_start`` finds one fixed point in the dissipation bounds
+    ``[v_lo, v_hi]``; two probes at ``+-width_tol / 2`` certify that the fixed-point interval is
+    narrower than ``width_tol``, else both edges are searched. Every evaluation after the first joins
+    the previous motion where it can (``MODE_JOIN``). ``rec``: scratch, shape (3, N).
+    """
+    root, dx_root, d_root, res, lo, hi, used, st = _fixed_point(v_start, v_lo, v_hi, search, gait, rec)
+    if st != STATUS_OK:
+        return Attractor(np.nan, np.nan, np.nan, np.nan, np.nan, np.inf, used, st)
+    eps = 0.5 * search.width_tol
+    vm, _, _, _ = _phi(root - eps, gait, rec, True)
+    vp, _, _, _ = _phi(root + eps, gait, rec, True)
     used += 2
-    if vm - (root - eps) > g_tol and vp - (root + eps) < -g_tol:
-        return root, root, dx_root, dx_root, d_root, res, used, STATUS_OK
-    probe = 0.25 * width_tol
-    if vm - (root - eps) > g_tol:
-        alpha = root
-        ua = 0
-        sa = STATUS_OK
-    else:
-        alpha, ua, sa = _search_edge(lo, root - eps, True, g_tol, probe, max_periods, D, stri, sps, psu, psv, psn, rec)
-    if vp - (root + eps) < -g_tol:
-        beta = root
-        ub = 0
-        sb = STATUS_OK
-    else:
-        beta, ub, sb = _search_edge(root + eps, hi, False, g_tol, probe, max_periods, D, stri, sps, psu, psv, psn, rec)
-    used += ua + ub
-    va, dxa, da, _ = _phi(alpha, D, stri, sps, psu, psv, psn, rec, True)
-    vb, dxb, _, _ = _phi(beta, D, stri, sps, psu, psv, psn, rec, True)
-    used += 2
+    below = vm - (root - eps) > search.g_tol  # g > 0 just below the root: alpha is the root
+    above = vp - (root + eps) < -search.g_tol
+    if below and above:
+        return Attractor(root, root, dx_root, dx_root, d_root, res, used, STATUS_OK)
+    alpha, ua, sa = (root, 0, STATUS_OK) if below else _search_edge(lo, root - eps, True, search, gait, rec)
+    beta, ub, sb = (root, 0, STATUS_OK) if above else _search_edge(root + eps, hi, False, search, gait, rec)
+    va, dxa, da, _ = _phi(alpha, gait, rec, True)
+    vb, dxb, _, _ = _phi(beta, gait, rec, True)
     res = abs(va - alpha) if abs(va - alpha) > abs(vb - beta) else abs(vb - beta)
-    status = sa if sa != STATUS_OK else sb
-    return alpha, beta, dxa, dxb, da, res, used, status
+    return Attractor(alpha, beta, dxa, dxb, da, res, used + ua + ub + 2, sa if sa != STATUS_OK else sb)
 
 
 @njit(cache=True, error_model="numpy")
-def _scratch(raw):
-    """Table, Stribeck scales and motion record for one gait at a time (reused across a batch)."""
-    w = raw.w
-    N = w.shape[1]
-    P = w.shape[2]
-    D = np.empty((N, table_width(P, raw.ramp_wa.shape[2])))
-    return D, np.empty((N, P)), np.empty((3, N))
-
-
-@njit(cache=True, error_model="numpy")
-def _attractor_block(first, last, v_start, v_lo, v_hi, v_tol, g_tol, width_tol, max_periods, raw, out, used, st):
-    """``monotone_attractor`` for gaits first ... last - 1 into out, used, st, with one scratch buffer:
-    each gait's table is built into it just before it is solved (and fully rewritten by the next)."""
-    psu, psv, psn = raw.psi_u, raw.psi_v, raw.psi_n
-    D, sps, rec = _scratch(raw)
+def _attractor_block(first, last, searches, raw, out):
+    """``monotone_attractor`` for gaits first ... last - 1 into ``out`` (an ``AttractorBatch``), with one
+    scratch buffer: each gait's table is built into it just before it is solved (and fully rewritten
+    by the next)."""
+    N, P = raw.w.shape[1], raw.w.shape[2]
+    table = np.empty((N, table_width(P, raw.ramp_wa.shape[2])))
+    scale = np.empty((N, P))
+    rec = np.empty((3, N))
     for g in range(first, last):
-        stri = fill_tables(g, raw, D, sps)
-        a, b, dxa, dxb, da, res, u, s = monotone_attractor(
-            v_start[g], v_lo[g], v_hi[g], v_tol[g], g_tol[g], width_tol[g], max_periods, D, stri, sps, psu[g], psv[g], psn[g], rec
-        )
-        out[g, 0] = a
-        out[g, 1] = b
-        out[g, 2] = dxa
-        out[g, 3] = dxb
-        out[g, 4] = da
-        out[g, 5] = res
-        used[g] = u
-        st[g] = s
+        gait = Gait(table, fill_tables(g, raw, table, scale), scale, raw.psi_u[g], raw.psi_v[g], raw.psi_n[g])
+        search = Search(searches.v_tol[g], searches.g_tol[g], searches.width_tol[g], searches.max_periods)
+        a = monotone_attractor(searches.v_start[g], searches.v_lo[g], searches.v_hi[g], search, gait, rec)
+        out.alpha[g], out.beta[g], out.dx_alpha[g], out.dx_beta[g] = a.alpha, a.beta, a.dx_alpha, a.dx_beta
+        out.derivative[g], out.residual[g], out.periods[g], out.status[g] = a.derivative, a.residual, a.periods, a.status
 
 
 @njit(cache=True, parallel=True, error_model="numpy")
-def monotone_attractor_batch(v_start, v_lo, v_hi, v_tol, g_tol, width_tol, max_periods, raw, blocks):
-    """``monotone_attractor`` for every gait of ``raw`` (``SampledCrawler.raw()``), on every thread.
+def monotone_attractor_batch(searches, raw, blocks):
+    """``monotone_attractor`` for every gait of ``raw`` (``SampledCrawler.raw()``), on every thread:
+    an ``AttractorBatch``. ``searches``: a ``Searches`` (starts, bounds, tolerances per gait).
 
-    Starts and tolerances are per gait, shape (G,). The gaits are cut into ``blocks`` contiguous
-    blocks (a few per thread: ``numba.get_num_threads()``, which ``NUMBA_NUM_THREADS`` or
-    ``numba.set_num_threads`` bound), each solved with its own scratch buffer, so the batch needs no
-    memory per gait. A gait's result does not depend on its block: bit-identical for any thread count.
+    The gaits are cut into ``blocks`` contiguous blocks (a few per thread:
+    ``numba.get_num_threads()``, which ``NUMBA_NUM_THREADS`` or ``numba.set_num_threads`` bound),
+    each solved with its own scratch buffer, so the batch needs no memory per gait. A gait's result
+    does not depend on its block: bit-identical for any thread count.
     """
     G = raw.period.shape[0]
-    out = np.empty((G, 6))
-    used = np.empty(G, dtype=np.int64)
-    st = np.empty(G, dtype=np.int64)
+    out = AttractorBatch(
+        np.empty(G),
+        np.empty(G),
+        np.empty(G),
+        np.empty(G),
+        np.empty(G),
+        np.empty(G),
+        np.empty(G, dtype=np.int64),
+        np.empty(G, dtype=np.int64),
+    )
     blocks = max(1, min(G, blocks))
     for j in prange(blocks):
-        first = j * G // blocks
-        last = (j + 1) * G // blocks
-        _attractor_block(first, last, v_start, v_lo, v_hi, v_tol, g_tol, width_tol, max_periods, raw, out, used, st)
-    return out, used, st
+        _attractor_block(j * G // blocks, (j + 1) * G // blocks, searches, raw, out)
+    return out
 
 
 @njit(cache=True, error_model="numpy")

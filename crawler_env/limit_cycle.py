@@ -384,18 +384,17 @@ def limit_cycle(
     return result[0]
 
 
-def _run_monotone(sampled: SampledCrawler, lo, hi, scale, tol: Tolerances):
-    return K.monotone_attractor_batch(
-        np.zeros(sampled.n_gaits),  # from rest: one period usually lands on the cycle
-        np.ascontiguousarray(lo),
-        np.ascontiguousarray(hi),
-        tol.residual * scale,
-        tol.noise * scale,
-        tol.width * scale,
-        int(tol.max_periods),
-        sampled.raw(),
-        _blocks(sampled.n_gaits),
+def _run_monotone(sampled: SampledCrawler, lo, hi, scale, tol: Tolerances) -> K.AttractorBatch:
+    searches = K.Searches(
+        v_start=np.zeros(sampled.n_gaits),  # from rest: one period usually lands on the cycle
+        v_lo=np.ascontiguousarray(lo, dtype=float),
+        v_hi=np.ascontiguousarray(hi, dtype=float),
+        v_tol=tol.residual * scale,
+        g_tol=tol.noise * scale,
+        width_tol=tol.width * scale,
+        max_periods=int(tol.max_periods),
     )
+    return K.monotone_attractor_batch(searches, sampled.raw(), _blocks(sampled.n_gaits))
 
 
 def _blocks(n_gaits: int) -> int:
@@ -410,25 +409,27 @@ def _monotone(
     """Attractors of the monotone gaits ``idx`` (``sampled`` holds exactly those), into the arrays r."""
     lo, hi = r.v_minus[idx], r.v_plus[idx]
     scale = sampled.velocity_scale
-    out, used, st = _run_monotone(sampled, lo, hi, scale, tol)
+    out = _run_monotone(sampled, lo, hi, scale, tol)
     n_steps = np.full(idx.size, sampled.n_steps)
-    messages = np.where(out[:, 0] == out[:, 1], _CERTIFIED, _EDGES).astype(object)
-    width = out[:, 1] - out[:, 0]
+    messages = np.where(out.alpha == out.beta, _CERTIFIED, _EDGES).astype(object)
+    width = out.beta - out.alpha
+    st = out.status
     borderline = np.flatnonzero((st == K.STATUS_OK) & (width > tol.width * scale) & (width < BORDERLINE * scale))
     for j in borderline if resample is not None else ():
         g = int(idx[j])
         verdict = _refine(g, sampled.n_steps, resample, lo[j : j + 1], hi[j : j + 1], scale[j : j + 1], tol, width[j])
         if verdict is not None:
-            out[j], used[j], n_steps[j], messages[j] = verdict
-    a, b, dxa, dxb, da, res = out.T
-    ok = (st == K.STATUS_OK) & np.isfinite(a)
+            fine, n_steps[j], messages[j] = verdict
+            for field, values in zip(out, fine):
+                field[j] = values[0]
+    ok = (st == K.STATUS_OK) & np.isfinite(out.alpha)
     T = sampled.period
-    r.alpha[idx], r.beta[idx] = a, b
-    r.unique[idx] = ok & (b - a <= tol.width * scale)
-    r.velocity_low[idx] = np.where(ok, dxa / T, np.nan)
-    r.velocity_high[idx] = np.where(ok, dxb / T, np.nan)
+    r.alpha[idx], r.beta[idx] = out.alpha, out.beta
+    r.unique[idx] = ok & (out.beta - out.alpha <= tol.width * scale)
+    r.velocity_low[idx] = np.where(ok, out.dx_alpha / T, np.nan)
+    r.velocity_high[idx] = np.where(ok, out.dx_beta / T, np.nan)
     r.average_velocity[idx] = r.velocity_low[idx]
-    r.derivative[idx], r.residual[idx], r.periods[idx] = da, res, used
+    r.derivative[idx], r.residual[idx], r.periods[idx] = out.derivative, out.residual, out.periods
     r.converged[idx], r.n_steps[idx] = ok, n_steps
     r.message[idx] = np.where(ok, messages, _UNFINISHED)
     r.status[idx] = np.where(ok | (st != K.STATUS_OK), st, STATUS_PERIODS)
@@ -440,26 +441,23 @@ def _monotone(
                 r.average_velocity[g] = rep.average_velocity[0]
 
 
-def _refine(g: int, n_steps: int, resample: Resampler, lo, hi, scale, tol: Tolerances, width: float):
-    """Re-check a narrow non-unique verdict of gait g at 4x and 16x the steps."""
+def _refine(
+    g: int, n_steps: int, resample: Resampler, lo, hi, scale, tol: Tolerances, width: float
+) -> tuple[K.AttractorBatch, int, str] | None:
+    """Re-check a narrow non-unique verdict of gait g at 4x and 16x the steps: (the attractor found
+    there, its steps, why), or None when the window stands."""
     widths = [width]
     for factor in (4, 16):
-        fine = resample(g, n_steps * factor)
-        out, used, st = _run_monotone(fine, lo, hi, scale, tol)
-        if st[0] != K.STATUS_OK:
+        fine = _run_monotone(resample(g, n_steps * factor), lo, hi, scale, tol)
+        if fine.status[0] != K.STATUS_OK:
             return None
-        w = out[0, 1] - out[0, 0]
+        w = fine.beta[0] - fine.alpha[0]
         widths.append(w)
         if w <= tol.width * scale[0]:
-            return (
-                out[0],
-                used[0],
-                n_steps * factor,
-                f"window {width:.3g} m/s was a step artefact: unique at {n_steps * factor} steps",
-            )
+            return fine, n_steps * factor, f"window {width:.3g} m/s was a step artefact: unique at {n_steps * factor} steps"
     if widths[2] < widths[0] / 6:
-        out[0, 1] = out[0, 0]
-        return out[0], used[0], n_steps * 16, f"window shrinks with the step ({widths[0]:.3g} -> {widths[2]:.3g}): step artefact"
+        fine.beta[0] = fine.alpha[0]
+        return fine, n_steps * 16, f"window shrinks with the step ({widths[0]:.3g} -> {widths[2]:.3g}): step artefact"
     return None
 
 
@@ -508,11 +506,9 @@ def _iterate(
     within tolerance of its limit (exactly on it when reached in finite time)."""
     scale = float(sampled.velocity_scale[0])
     v0 = np.ascontiguousarray(v0, dtype=float)
-    args = sampled.gait(0)
     lo, hi = (float(np.nan_to_num(x[0], nan=sign * np.inf)) for x, sign in zip(sampled.dissipation_bounds(False), (-1, 1)))
-    H, limit, disp, used, finite, done, st = K.iterate_orbits(
-        v0, lo, hi, v_tol, K.ROUNDOFF * scale, int(max_periods), accelerate, *args
-    )
+    search = K.OrbitSearch(lo, hi, float(v_tol), K.ROUNDOFF * scale, int(max_periods), bool(accelerate))
+    H, limit, disp, used, finite, done, st = K.iterate_orbits(v0, search, sampled.gait(0))
     if st != K.STATUS_OK:
         raise SolverError("event bound exceeded in a step: the sampled data are not finite")
     vbar = disp / sampled.period[0]

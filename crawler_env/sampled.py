@@ -135,18 +135,15 @@ class SampledCrawler:
         return K.Summary(*K.summarize(self.raw()))
 
     @cached_property
-    def _tables(self) -> tuple:
-        # built once per batch: the packed per-step tables of G (see ``_kernels.TABLE``)
-        D, stri, sps = K.build_tables(self.raw())
-        return D, stri, sps, self.psi_u, self.psi_v, self.psi_n
+    def tables(self) -> K.Tables:
+        """The integration's data of every gait (``_kernels.Tables``: packed per-step rows, see
+        ``_kernels.TABLE``, and Stribeck tables), built once per batch."""
+        return K.build_tables(self.raw())
 
-    def kernel_args(self) -> tuple:
-        """Arrays in the order the kernels take them: tables, Stribeck flags, scales and tables."""
-        return self._tables
-
-    def gait(self, g: int) -> tuple:
-        """Kernel arguments of gait g alone."""
-        return tuple(a[g] for a in self.kernel_args())
+    def gait(self, g: int) -> K.Gait:
+        """The integration's data of gait g alone (``_kernels.Gait``)."""
+        t = self.tables
+        return K.Gait(t.table[g], bool(t.has_stribeck[g]), t.stribeck_scale[g], t.knot_slip[g], t.knot_psi[g], t.n_knots[g])
 
     def select(self, index: np.ndarray | Sequence[int]) -> SampledCrawler:
         """The gaits at ``index`` as a new batch (every array indexed on its batch axis)."""

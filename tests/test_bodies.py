@@ -76,8 +76,7 @@ def direct_G(s: ce.SampledCrawler, D: np.ndarray, k: int, v: float) -> float:
 
 @given(ramp_crawlers(), st.lists(st.floats(-1.5, 1.5, **finite), min_size=1, max_size=8))
 def test_ramp_and_folded_forces_equal_the_direct_sum(s, vs):
-    D, _, _ = K.build_tables(s.raw())
-    D = D[0]
+    D = K.build_tables(s.raw()).table[0]
     P, R = s.w.shape[2], s.ramp_wa.shape[2]
     ends = np.concatenate([-s.ramp_wa[0].ravel(), -s.ramp_wb[0].ravel(), -D[:, [K._CW * i + K._W0 for i in range(P)]].ravel()])
     scale = 1.0 + np.abs(s.ramp_mu_plus).sum() + np.abs(s.ramp_mu_minus).sum() + np.abs(s.load).max() + 1.0
@@ -85,7 +84,7 @@ def test_ramp_and_folded_forces_equal_the_direct_sum(s, vs):
         for v in vs + list(ends[:4] + 1e-7):
             if np.min(np.abs(ends - v)) < 1e-9:
                 continue  # exactly on a breakpoint the side decides: not a direct sum
-            A, beta, b = K._coeffs(v, 0.0, k, D, P, R, -1, 0, -1, 0, 1)
+            A, beta, b = K._coeffs(v, 0.0, D, K.Step(k, P, R), K.NOWHERE, 1)
             assert A - b * v == pytest.approx(direct_G(s, D, k, v), abs=1e-12 * scale), (k, v, D[k].tolist())
 
 
