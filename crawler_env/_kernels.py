@@ -97,39 +97,20 @@ class Tables(NamedTuple):
 
 
 class Step(NamedTuple):
-    """Which step of a gait's packed table (see ``TABLE``) a function reads: row k, of a table of P
-    point contacts and R ramp cells. Scalars only: the table itself is passed beside it, so the hot
-    loop creates no array views (each would cost reference counting on every step)."""
+    """Which row of a gait's packed table (see ``TABLE``) the table-filling functions write: step k, of
+    a table of P point contacts and R ramp cells. Scalars only: the table is passed beside it (an array
+    view per step would cost reference counting on every step)."""
 
     k: int
     P: int
     R: int
 
 
-class Sides(NamedTuple):
-    """The breakpoints the velocity sits on (``on1``, ``on2``; ``NOWHERE`` for none) and the side the
-    motion leaves each to (+1 above, -1 below). ``side1`` also decides an exact tie with a breakpoint
-    v is not known to sit on (``_side``, ``_ramp_interval``)."""
-
-    on1: int
-    side1: int
-    on2: int
-    side2: int
-
-
-class Flow(NamedTuple):
-    """Free flow ``v' = a + beta t - b v`` (t from now), with ``g = a - b v`` its rate now: m/s^2, m/s^3, 1/s."""
-
-    g: float
-    beta: float
-    b: float
-
-
 class Stribeck(NamedTuple):
     """The Stribeck data the integration reads (``Gait``'s fields: scales (N, P), knots and values
     (P, L), counts (P,)) and where each contact's slip is in its table: ``cell`` (-1 below it,
     n - 1 above) and ``knot`` (the knot it sits on, or -1), shape (P,), rewritten by every
-    evaluation of G (``_stribeck_terms``)."""
+    evaluation of G (``_psi_terms``)."""
 
     scale: np.ndarray
     knot_slip: np.ndarray
@@ -270,8 +251,6 @@ _GLOBAL = 12  # columns after the contacts and ramps
 ROUNDOFF = 1e-12
 """Relative size of the round-off the stick and tie tests absorb (of the gait's velocity and force scales)."""
 
-NOWHERE = Sides(-1, 0, -1, 0)
-
 
 @njit(cache=True)
 def table_width(n_contacts, n_ramps):
@@ -284,55 +263,42 @@ def _col(P, R, q):
     return _CW * P + 6 * R + 2 + q
 
 
-@njit(cache=True)
-def _get(table, step, q):
-    """Global quantity q (``_LOAD`` ...) of the step."""
-    return table[step.k, _CW * step.P + 6 * step.R + 2 + q]
-
-
 @njit(cache=True, inline="always")
 def _ramp_u(P, j):
     """Column of ramp breakpoint j (a zero-slip velocity, m/s)."""
     return _CW * P + j
 
 
-@njit(cache=True)
-def _knot_event(step, i, side):
-    """The event of contact i's Stribeck slip reaching the knot below (side 0) or above (1) its cell."""
-    return step.P + 2 * step.R + 2 * i + side
-
-
-@njit(cache=True)
-def _is_knot_event(step, ev):
-    return ev >= step.P + 2 * step.R
-
-
-@njit(cache=True)
-def _ramp_force(table, step, J):
+@njit(cache=True, inline="always")
+def _ramp_force(k, table, P, R, J):
     """The ramps' force over M between breakpoints J - 1 and J as (A, b), force A - b v; the table
     holds its value just above breakpoint J - 1 (``_fill_ramps``)."""
-    k, P, R = step
     b = table[k, _CW * P + 4 * R + 1 + J]
     if J == 0:
         return table[k, _CW * P + 2 * R], b
     return table[k, _CW * P + 2 * R + J] + b * table[k, _ramp_u(P, J - 1)], b
 
 
-@njit(cache=True)
-def _n_scanned(table, step, general):
+@njit(cache=True, inline="always")
+def _event_contact(k, table, P, R, n):
+    """The n-th contact with a breakpoint at zero slip on step k."""
+    return int(table[k, _col(P, R, _GLOBAL) + n])
+
+
+@njit(cache=True, inline="always")
+def _n_scanned(k, table, P, R, general):
     """How many contacts an event scan visits: all of a plain chain's (``general`` None), else the listed ones."""
     if general is None:
-        return step.P
-    return int(_get(table, step, _NEVENT))
+        return P
+    return int(table[k, _col(P, R, _NEVENT)])
 
 
-@njit(cache=True)
-def _scanned(table, step, n, general):
-    """The n-th contact of an event scan (see ``_n_scanned``): the n-th contact with a breakpoint at
-    zero slip on the general path; the scan skips those without one."""
+@njit(cache=True, inline="always")
+def _scanned(k, table, P, R, n, general):
+    """The n-th contact of an event scan (see ``_n_scanned``); the scan skips those without a breakpoint."""
     if general is None:
         return n
-    return int(_get(table, step, _GLOBAL + n))
+    return _event_contact(k, table, P, R, n)
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -397,7 +363,7 @@ def _velocity_peak(g, raw):
     return peak
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _tied(table, k, i, j, vtol):
     oi = _CW * i
     oj = _CW * j
@@ -582,22 +548,22 @@ def _ramp_scratch(R):
     )
 
 
-@njit(cache=True, inline="always", error_model="numpy")
-def _ramp_ends(raw, g, k, inv, scratch):
-    """Each ramp cell's ends on step k into ``scratch`` (entry 2r: cell r's a end, 2r + 1 its b end,
-    in the order of the body), sorted; returns the ramps' force over M below all of them.
+@njit(cache=True, error_model="numpy")
+def _ramp_ends(wa, wb, rmp, rmm, inv, scratch):
+    """One step's ramp cell ends into ``scratch`` (entry 2r: cell r's a end, 2r + 1 its b end, in the
+    order of the body), sorted; returns the ramps' force over M below all of them (a compensated sum).
+    ``wa``, ``wb``: the cells' slip offsets at their ends, ``rmp``, ``rmm``: their dry forces, shape (R,).
 
     Ramp cell r's dry force over M is mu^- below its lower end lo = -max(wa, wb), -mu^+ above its
     upper end hi, linear in between (slope (mu^+ + mu^-) / (hi - lo)); a cell with hi = lo (rigid on
     the step) jumps there."""
-    wa, wb, rmp, rmm = raw.ramp_wa, raw.ramp_wb, raw.ramp_mu_plus, raw.ramp_mu_minus
     eu, ea, eb = scratch.end_u, scratch.end_jump, scratch.end_slope
     a_s = 0.0
     a_c = 0.0
-    for r in range(wa.shape[2]):
-        mp = rmp[g, k, r] * inv
-        mm = rmm[g, k, r] * inv
-        ua, ub = -wa[g, k, r], -wb[g, k, r]
+    for r in range(wa.shape[0]):
+        mp = rmp[r] * inv
+        mm = rmm[r] * inv
+        ua, ub = -wa[r], -wb[r]
         eu[2 * r], eu[2 * r + 1] = ua, ub
         ea[2 * r], eb[2 * r], ea[2 * r + 1], eb[2 * r + 1] = 0.0, 0.0, 0.0, 0.0
         if mp + mm <= 0.0:
@@ -614,11 +580,9 @@ def _ramp_ends(raw, g, k, inv, scratch):
 
 
 @njit(cache=True, error_model="numpy")
-def _fill_ramps(table, step, raw, g, scratch):
-    """Step k's ramp breakpoints and the ramps' affine force between them (see ``TABLE``).
-    ``scratch``: ``_ramp_scratch(R)``."""
-    k, P, R = step
-    a_s, a_c = _ramp_ends(raw, g, k, 1.0 / raw.mass[g], scratch)
+def _fill_ramps(table, k, P, R, a_s, a_c, scratch):
+    """Step k's ramp breakpoints and the ramps' affine force between them (see ``TABLE``), from the
+    sorted ends ``_ramp_ends`` left in ``scratch`` and the force below them, (a_s, a_c)."""
     eu, ea, eb = scratch.end_u, scratch.end_jump, scratch.end_slope
     base_a = _CW * P + 2 * R
     base_b = _CW * P + 4 * R + 1
@@ -719,7 +683,10 @@ def _fill_globals(g, raw, table, sums):
         for r in range(R):
             gmax += raw.ramp_mu_plus[g, k, r] + raw.ramp_mu_minus[g, k, r]
         if R > 0:
-            _fill_ramps(table, step, raw, g, scratch)
+            a_s, a_c = _ramp_ends(
+                raw.ramp_wa[g, k], raw.ramp_wb[g, k], raw.ramp_mu_plus[g, k], raw.ramp_mu_minus[g, k], inv, scratch
+            )
+            _fill_ramps(table, k, P, R, a_s, a_c, scratch)
         else:
             table[k, _CW * P] = 0.0
             table[k, _CW * P + 1] = 0.0
@@ -730,7 +697,7 @@ def _fill_globals(g, raw, table, sums):
         table[k, _col(P, R, _KINK)] = 1.0 if raw.kink[g, k] else 0.0
         table[k, _col(P, R, _ATOL)] = ROUNDOFF * (gmax * inv + visc * inv * 2.0 * peak + slope_max)
         table[k, _col(P, R, _VTOL)] = vtol
-        plain = plain and _get(table, step, _B0) == 0.0
+        plain = plain and table[k, _col(P, R, _B0)] == 0.0
     return plain
 
 
@@ -776,18 +743,18 @@ def gait_of(tables, g):
 
 
 @njit(cache=True, error_model="numpy")
-def _knot_cell(u, knots, i, n, vtol, hint):
-    """Cell of a Stribeck table (knots ``knots[:n]``) holding slip u: -1 below the table, n - 1 above
-    it, else j with knots[j] <= u < knots[j + 1]; and the knot u sits on (within vtol), or -1. On a
-    knot the cell is the one above it (``_stribeck_terms`` picks the side the motion takes). ``hint``:
-    the cell of the last call (slips move a cell at a time between events: checked first)."""
-    if u < knots[i, 0] - vtol:
+def _psi_find(u, uu, i, n, vtol, hint):
+    """Cell of contact i's Stribeck table (knots uu[i, :n]) holding slip u: -1 below the table, n - 1
+    above it, else j with uu[j] <= u < uu[j + 1]; and the knot u sits on (within vtol), or -1. On a
+    knot the cell is the one above it (``_psi_terms`` picks the side the motion takes). ``hint``: the
+    cell of the last call (slips move a cell at a time between events: checked first)."""
+    if u < uu[i, 0] - vtol:
         return -1, -1
-    if u > knots[i, n - 1] + vtol:
+    if u > uu[i, n - 1] + vtol:
         return n - 1, -1
     lo = -1
     for j in (hint, hint - 1, hint + 1):
-        if 0 <= j < n - 1 and knots[i, j] <= u < knots[i, j + 1]:
+        if 0 <= j < n - 1 and uu[i, j] <= u < uu[i, j + 1]:
             lo = j
             break
     if lo < 0:
@@ -795,91 +762,85 @@ def _knot_cell(u, knots, i, n, vtol, hint):
         hi = n - 1
         while hi - lo > 1:
             mid = (lo + hi) // 2
-            if knots[i, mid] <= u:
+            if uu[i, mid] <= u:
                 lo = mid
             else:
                 hi = mid
-        if u >= knots[i, hi]:
+        if u >= uu[i, hi]:
             lo = hi
     for q in (lo, lo + 1):
-        if q < n and abs(u - knots[i, q]) <= vtol:
+        if q < n and abs(u - uu[i, q]) <= vtol:
             return q, q
     return lo, -1
 
 
-@njit(cache=True, error_model="numpy")
-def _stribeck_cell_terms(table, step, S, i, j, s):
+@njit(cache=True, inline="always", error_model="numpy")
+def _psi_add(k, table, i, j, s, sc, uu, vv, n):
     """Contact i's Stribeck term on cell j as (dA, dbeta, db) of G (see ``_coeffs``): affine in the slip,
     so the flow stays in closed form; constant beyond the table."""
-    sc = S.scale[step.k, i]
-    uu, vv, n = S.knot_slip, S.knot_psi, S.n_knots[i]
     if j < 0:
         return sc * vv[i, 0], 0.0, 0.0
     if j >= n - 1:
         return sc * vv[i, n - 1], 0.0, 0.0
     o = _CW * i
     m = (vv[i, j + 1] - vv[i, j]) / (uu[i, j + 1] - uu[i, j])
-    return (
-        sc * (vv[i, j] + m * (table[step.k, o + _W0] + table[step.k, o + _SIG] * s - uu[i, j])),
-        sc * m * table[step.k, o + _SIG],
-        -sc * m,
-    )
+    return sc * (vv[i, j] + m * (table[k, o + _W0] + table[k, o + _SIG] * s - uu[i, j])), sc * m * table[k, o + _SIG], -sc * m
 
 
-@njit(cache=True)
-def _breaks(table, step, i):
-    """Contact i (or the group it is tied to) has a breakpoint at zero slip on the step."""
-    k = step.k
+@njit(cache=True, inline="always")
+def _breaks(k, table, i):
+    """Contact i (or the group it is tied to) has a breakpoint at zero slip on step k."""
     return table[k, _CW * int(table[k, _CW * i + _REP]) + _BP] != 0.0
 
 
-@njit(cache=True)
-def _same_line(table, step, i, z):
+@njit(cache=True, inline="always")
+def _same_line(k, table, P, i, z):
     """Contact i is breakpoint z, or tied to it (a tied contact carries its group's line bit for bit)."""
     if i == z:
         return True
-    if z < 0 or z >= step.P:
+    if z < 0 or z >= P:
         return False
-    k = step.k
     return table[k, _CW * i + _W0] == table[k, _CW * z + _W0] and table[k, _CW * i + _SIG] == table[k, _CW * z + _SIG]
 
 
 @njit(cache=True, error_model="numpy")
-def _stribeck_terms(v, s, table, step, sides, S, vdot, A, beta, b):
+def _psi_terms(v, s, k, table, P, R, z1, s1, z2, s2, S, vdot, A, beta, b):
     """Add every Stribeck term to G = A + beta t - b v at (v, s), each on the table cell its slip is in
     (recorded in S's ``cell`` and ``knot``). A slip on a knot takes the cell it moves into: G is
     continuous there, so its value decides the rate (``vdot``, the barycentre's acceleration, when
     it is prescribed, as while a contact sticks; NaN: G itself), or the side of a zero-slip breakpoint."""
-    k = step.k
-    cell, knot = S.cell, S.knot
-    vtol = _get(table, step, _VTOL)
-    for i in range(step.P):
+    scale, knots, values, n_knots, cell, knot = S.scale, S.knot_slip, S.knot_psi, S.n_knots, S.cell, S.knot
+    vtol = table[k, _col(P, R, _VTOL)]
+    for i in range(P):
+        sc = scale[k, i]
         knot[i] = -1
-        if S.scale[step.k, i] == 0.0:
+        if sc == 0.0:
             continue
         o = _CW * i
-        j, q = _knot_cell(v + table[k, o + _W0] + table[k, o + _SIG] * s, S.knot_slip, i, S.n_knots[i], vtol, cell[i])
+        n = n_knots[i]
+        j, q = _psi_find(v + table[k, o + _W0] + table[k, o + _SIG] * s, knots, i, n, vtol, cell[i])
         cell[i] = j
         knot[i] = q
-        dA, dbeta, db = _stribeck_cell_terms(table, step, S, i, j, s)
+        dA, dbeta, db = _psi_add(k, table, i, j, s, sc, knots, values, n)
         A += dA
         beta += dbeta
         b += db
     gval = A - b * v
-    for i in range(step.P):
+    for i in range(P):
         q = knot[i]
         if q < 0:
             continue
         sig = table[k, _CW * i + _SIG]
-        if _same_line(table, step, i, sides.on1) and sides.side1 != 0:  # at (or tied to) a breakpoint v sits on: its side
-            down = sides.side1 < 0
-        elif _same_line(table, step, i, sides.on2) and sides.side2 != 0:
-            down = sides.side2 < 0
+        if _same_line(k, table, P, i, z1) and s1 != 0:  # at (or tied to) a breakpoint v sits on: its side
+            down = s1 < 0
+        elif _same_line(k, table, P, i, z2) and s2 != 0:
+            down = s2 < 0
         else:
             down = ((vdot if vdot == vdot else gval) + sig) < 0.0
         if down:
-            dA, dbeta, db = _stribeck_cell_terms(table, step, S, i, cell[i], s)
-            uA, ubeta, ub = _stribeck_cell_terms(table, step, S, i, q - 1, s)
+            sc, n = scale[k, i], n_knots[i]
+            dA, dbeta, db = _psi_add(k, table, i, cell[i], s, sc, knots, values, n)
+            uA, ubeta, ub = _psi_add(k, table, i, q - 1, s, sc, knots, values, n)
             A += uA - dA
             beta += ubeta - dbeta
             b += ub - db
@@ -888,36 +849,36 @@ def _stribeck_terms(v, s, table, step, sides, S, vdot, A, beta, b):
 
 
 @njit(cache=True)
-def _knot_bounds(i, S):
+def _psi_bounds(i, S):
     """Knots bounding contact i's current Stribeck cell: (lower, upper) indices, -1 where there is none."""
-    j = S.cell[i]
-    return (j if j >= 0 else -1), (j + 1 if j + 1 <= S.n_knots[i] - 1 else -1)
+    n_knots, cell = S.n_knots, S.cell
+    j = cell[i]
+    return (j if j >= 0 else -1), (j + 1 if j + 1 <= n_knots[i] - 1 else -1)
 
 
 @njit(cache=True, inline="always")
-def _side(u, idx, sides):
-    """Which side of its zero slip breakpoint idx is on: chosen for the breakpoints v sits on."""
-    if idx == sides.on1:
-        return sides.side1
-    if idx == sides.on2:
-        return sides.side2
+def _side(u, idx, z1, s1, z2, s2):
+    """Which side of its zero slip breakpoint idx is on: chosen for the breakpoints v sits on (z1, z2)."""
+    if idx == z1:
+        return s1
+    if idx == z2:
+        return s2
     if u > 0.0:
         return 1
     if u < 0.0:
         return -1
-    return sides.side1 if sides.side1 != 0 else 1
+    return s1 if s1 != 0 else 1
 
 
 @njit(cache=True, error_model="numpy")
-def _ramp_interval(v, table, step, sides):
-    """Ramp interval J of v on the step (between breakpoints J - 1 and J): a breakpoint v sits on takes
-    its side; a breakpoint v equals otherwise takes ``side1`` (above when it is 0)."""
-    k, P, _ = step
-    m = int(_get(table, step, _NRAMP))
-    if P <= sides.on1 < P + m:
-        return sides.on1 - P + (1 if sides.side1 > 0 else 0)
-    if P <= sides.on2 < P + m:
-        return sides.on2 - P + (1 if sides.side2 > 0 else 0)
+def _ramp_interval(v, k, table, P, R, z1, s1, z2, s2):
+    """Ramp interval J of v on step k (between breakpoints J - 1 and J): a breakpoint v sits on (z1,
+    z2) takes its side; a breakpoint v equals otherwise takes side s1 (above when s1 is 0)."""
+    m = int(table[k, _col(P, R, _NRAMP)])
+    if P <= z1 < P + m:
+        return z1 - P + (1 if s1 > 0 else 0)
+    if P <= z2 < P + m:
+        return z2 - P + (1 if s2 > 0 else 0)
     lo = 0
     hi = m
     while lo < hi:
@@ -926,37 +887,36 @@ def _ramp_interval(v, table, step, sides):
             lo = mid + 1
         else:
             hi = mid
-    if lo < m and table[k, _ramp_u(P, lo)] == v and sides.side1 >= 0:
+    if lo < m and table[k, _ramp_u(P, lo)] == v and s1 >= 0:
         lo += 1
     return lo
 
 
 @njit(cache=True, error_model="numpy")
-def _coeffs(v, s, table, step, sides, general):
-    """G without its Stribeck terms near (v, s) on the step: (A, beta, b) with G(v', s + t) = A + beta t - b v'
+def _coeffs(v, s, k, table, P, R, z1, s1, z2, s2, general):
+    """G without its Stribeck terms near (v, s) on step k: (A, beta, b) with G(v', s + t) = A + beta t - b v'
     while no slip changes sign.
 
-    Breakpoints are numbered: contact i, then ramp breakpoint j as P + j; those v sits on (``sides``)
-    take their sides. Costs the contacts with a breakpoint plus a binary search in the ramps.
+    Breakpoints are numbered: contact i, then ramp breakpoint j as P + j; those v sits on (z1, z2)
+    take the sides s1, s2. Costs the contacts with a breakpoint plus a binary search in the ramps.
     ``general``: None for a plain chain (no ramps, no folded contacts: a compile-time branch keeps its
     loop lean), else 1."""
-    k = step.k
     if general is None:
-        A = _get(table, step, _LOAD)
+        A = table[k, _col(P, R, _LOAD)]
         beta = 0.0
         b = 0.0
     else:
-        A = _get(table, step, _LOAD) + _get(table, step, _A0) + _get(table, step, _BETA0) * s
-        beta = _get(table, step, _BETA0)
-        b = _get(table, step, _B0)
-    for n in range(_n_scanned(table, step, general)):
-        i = _scanned(table, step, n, general)
+        A = table[k, _col(P, R, _LOAD)] + table[k, _col(P, R, _A0)] + table[k, _col(P, R, _BETA0)] * s
+        beta = table[k, _col(P, R, _BETA0)]
+        b = table[k, _col(P, R, _B0)]
+    for n in range(_n_scanned(k, table, P, R, general)):
+        i = _scanned(k, table, P, R, n, general)
         o = _CW * i
         if table[k, o + _BP] == 0.0:
             continue
         w0 = table[k, o + _W0]
         sig = table[k, o + _SIG]
-        if _side(v + w0 + sig * s, i, sides) > 0:
+        if _side(v + w0 + sig * s, i, z1, s1, z2, s2) > 0:
             A -= table[k, o + _MP] + table[k, o + _CP] * (w0 + sig * s)
             beta -= table[k, o + _CP] * sig
             b += table[k, o + _CP]
@@ -964,36 +924,35 @@ def _coeffs(v, s, table, step, sides, general):
             A += table[k, o + _MM] - table[k, o + _CM] * (w0 + sig * s)
             beta -= table[k, o + _CM] * sig
             b += table[k, o + _CM]
-    if general is not None and step.R > 0:
-        ra, rb = _ramp_force(table, step, _ramp_interval(v, table, step, sides))
+    if general is not None and R > 0:
+        ra, rb = _ramp_force(k, table, P, R, _ramp_interval(v, k, table, P, R, z1, s1, z2, s2))
         A += ra
         b += rb
     return A, beta, b
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _G(v, s, table, step, sides, S, vdot, general):
+def _G(v, s, k, table, P, R, z1, s1, z2, s2, S, vdot, general):
     """G near (v, s) as ``_coeffs``, Stribeck terms included (while no Stribeck slip leaves its table
-    cell). ``S``: the ``Stribeck`` data, or None without; ``vdot``: see ``_stribeck_terms``."""
-    A, beta, b = _coeffs(v, s, table, step, sides, general)
+    cell). ``S``: the Stribeck data (``_run``); ``vdot``: see ``_psi_terms``."""
+    A, beta, b = _coeffs(v, s, k, table, P, R, z1, s1, z2, s2, general)
     if S is not None:
-        return _stribeck_terms(v, s, table, step, sides, S, vdot, A, beta, b)
+        return _psi_terms(v, s, k, table, P, R, z1, s1, z2, s2, S, vdot, A, beta, b)
     return A, beta, b
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _slip(fc, flow, sig, t):
-    """Slip after t of free ``flow`` relative to a breakpoint moving at -sig, and its rate: (f(t), f'(t))
-    with f(0) = fc."""
-    e, p1, p2, _ = _flow_coefficients(flow.b, t)
-    return fc + flow.g * p1 + flow.beta * p2 + sig * t, flow.g * e + flow.beta * p1 + sig
+def _slip(fc, g, beta, b, sig, t):
+    """Slip after t of free flow (v' = a + beta t - b v, g = a - b v now) relative to a breakpoint
+    moving at -sig, and its rate: (f(t), f'(t)) with f(0) = fc."""
+    e, p1, p2, _ = _flow_coefficients(b, t)
+    return fc + g * p1 + beta * p2 + sig * t, g * e + beta * p1 + sig
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _out_of_reach(fc, flow, sig, tmax):
+def _out_of_reach(fc, g, beta, b, sig, tmax):
     """Whether a slip fc is farther from zero than the flow can carry it within tmax:
     |f'| <= |g| e + |beta| p1 + |sig| on [0, tmax] (e, p1 at their largest)."""
-    g, beta, b = flow
     if b >= 0.0:
         reach = (abs(g) + abs(beta) * tmax + abs(sig)) * tmax
     else:
@@ -1003,9 +962,8 @@ def _out_of_reach(fc, flow, sig, tmax):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _extremum(flow, sig):
+def _extremum(g, beta, b, sig):
     """The time the slip's rate vanishes (its one extremum), or -1.0 when it has none ahead."""
-    g, beta, b = flow
     if b != 0.0:
         den = g - beta / b
         num = -(sig + beta / b)
@@ -1018,17 +976,17 @@ def _extremum(flow, sig):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _bracket(fc, flow, sig, tmax, on):
+def _bracket(fc, g, beta, b, sig, tmax, on):
     """A bracket (lo, f(lo), hi) of the slip's first root in (0, tmax], or the root itself as (t, 0, t)
     when an end or the extremum hits it exactly; (-1, 0, -1) when there is none."""
-    fend, _ = _slip(fc, flow, sig, tmax)
-    tstar = _extremum(flow, sig)
+    fend, _ = _slip(fc, g, beta, b, sig, tmax)
+    tstar = _extremum(g, beta, b, sig)
     if on or fc == 0.0:
         # the slip leaves zero; it comes back only after its extremum, and an extremum within round-off
         # of now is a tangential departure (a release at the friction limit), not a return
         if not (1e-12 * tmax < tstar < tmax):
             return -1.0, 0.0, -1.0
-        fs, _ = _slip(fc, flow, sig, tstar)
+        fs, _ = _slip(fc, g, beta, b, sig, tstar)
         if fs == 0.0:
             return tstar, 0.0, tstar
         if fend == 0.0:
@@ -1041,7 +999,7 @@ def _bracket(fc, flow, sig, tmax, on):
     if (fend > 0.0) != (fc > 0.0):
         return 0.0, fc, tmax
     if 0.0 < tstar < tmax:
-        fs, _ = _slip(fc, flow, sig, tstar)
+        fs, _ = _slip(fc, g, beta, b, sig, tstar)
         if fs == 0.0:
             return tstar, 0.0, tstar
         if (fs > 0.0) == (fc > 0.0):
@@ -1051,26 +1009,26 @@ def _bracket(fc, flow, sig, tmax, on):
 
 
 @njit(cache=True, error_model="numpy")
-def _next_root(fc, flow, sig, tmax, on):
+def _next_root(fc, g, beta, b, sig, tmax, on):
     """First time in (0, tmax] the slip f (see ``_slip``) vanishes, inf if none. ``on``: f(0) = 0 now
     and the crossing at 0 does not count. f'' has one sign, so f has at most two roots: the ends
     and the extremum bracket them (``_bracket``); a safeguarded Newton iteration solves the bracket."""
-    if flow.b == 0.0 and flow.beta == 0.0:
-        rate = flow.g + sig
+    if b == 0.0 and beta == 0.0:
+        rate = g + sig
         if on or rate == 0.0:
             return _INF
         t = -fc / rate
         return t if 0.0 < t <= tmax else _INF
-    if not on and fc != 0.0 and _out_of_reach(fc, flow, sig, tmax):
+    if not on and fc != 0.0 and _out_of_reach(fc, g, beta, b, sig, tmax):
         return _INF  # most candidates (far knots) end here, without a search
-    lo, flo, hi = _bracket(fc, flow, sig, tmax, on)
+    lo, flo, hi = _bracket(fc, g, beta, b, sig, tmax, on)
     if hi < 0.0:
         return _INF
     if lo == hi:
         return hi
     t = 0.5 * (lo + hi)
     for _ in range(60):
-        ft, dft = _slip(fc, flow, sig, t)
+        ft, dft = _slip(fc, g, beta, b, sig, t)
         if ft == 0.0:
             return t
         if (ft > 0.0) == (flo > 0.0):
@@ -1084,10 +1042,9 @@ def _next_root(fc, flow, sig, tmax, on):
     return hi
 
 
-@njit(cache=True)
-def _line(table, step, q):
-    """Breakpoint q on the step as a zero-slip velocity -(w0 + sig t): (w0, sig, w at the step end)."""
-    k, P, _ = step
+@njit(cache=True, inline="always")
+def _line(k, table, P, q):
+    """Breakpoint q on step k as a zero-slip velocity -(w0 + sig t): (w0, sig, w at the step end)."""
     if q < P:
         o = _CW * q
         return table[k, o + _W0], table[k, o + _SIG], table[k, o + _W1]
@@ -1096,7 +1053,7 @@ def _line(table, step, q):
 
 
 @njit(cache=True, error_model="numpy")
-def _stuck_contact(v, table, kp, P):
+def _stuck_contact(v, kp, table, P):
     """The contact that sticks at the end of step kp (v = -w_i there, with dry friction), or -1."""
     for i in range(P):
         o = _CW * i
@@ -1105,45 +1062,42 @@ def _stuck_contact(v, table, kp, P):
     return -1
 
 
-@njit(cache=True)
-def _sticks(table, step, c, gp, gm, sig):
+@njit(cache=True, inline="always")
+def _sticks(k, table, P, R, c, gp, gm, sig):
     """Breakpoint c sticks: G jumps there (G^- > G^+; a contact needs dry friction) and -w_c' = -sig
     lies in [G^+, G^-], the accelerations with c slipping forward and backward, within the step's
     round-off (a cycle held with the friction exactly at its limit sticks whatever the last bit says)."""
-    k = step.k
-    if c < step.P and table[k, _CW * c + _MP] + table[k, _CW * c + _MM] <= 0.0:
+    if c < P and table[k, _CW * c + _MP] + table[k, _CW * c + _MM] <= 0.0:
         return False
-    atol = _get(table, step, _ATOL)
+    atol = table[k, _col(P, R, _ATOL)]
     # a real jump (not round-off at a ramp end, where G is continuous) and -w' inside it
     return gm - gp > atol and gp - atol <= -sig <= gm + atol
 
 
 @njit(cache=True, error_model="numpy")
-def _holds(v, s, table, step, c, other, S, general):
-    """Whether breakpoint c can stick at (v, s), with breakpoint ``other`` = (index, side) also at zero slip."""
-    _, sig, _ = _line(table, step, c)
-    Ap, _, bp = _G(v, s, table, step, Sides(c, 1, other[0], other[1]), S, -sig, general)
-    Am, _, bm = _G(v, s, table, step, Sides(c, -1, other[0], other[1]), S, -sig, general)
-    return _sticks(table, step, c, Ap - bp * v, Am - bm * v, sig)
+def _holds(v, s, k, table, P, R, c, j, sj, S, general):
+    """Whether breakpoint c can stick at (v, s) (breakpoint j, also at zero slip, on side sj)."""
+    _, sig, _ = _line(k, table, P, c)
+    Ap, _, bp = _G(v, s, k, table, P, R, c, 1, j, sj, S, -sig, general)
+    Am, _, bm = _G(v, s, k, table, P, R, c, -1, j, sj, S, -sig, general)
+    return _sticks(k, table, P, R, c, Ap - bp * v, Am - bm * v, sig)
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _start_hit(v, table, step, general):
-    """The breakpoint whose zero-slip velocity v is within round-off of at the start of the step (the
-    first such contact, else the nearest ramp breakpoint), or -1."""
-    k, P, R = step
-    vtol = _get(table, step, _VTOL)
-    for n in range(_n_scanned(table, step, general)):
-        i = _scanned(table, step, n, general)
+def _start_hit(v, k, table, P, R, vtol, general):
+    """The breakpoint whose zero-slip velocity v is within vtol of at the start of step k (the first
+    such contact, else the nearest ramp breakpoint), or -1."""
+    for n in range(_n_scanned(k, table, P, R, general)):
+        i = _scanned(k, table, P, R, n, general)
         if table[k, _CW * i + _BP] != 0.0 and abs(v + table[k, _CW * i + _W0]) <= vtol:
             return i
     if general is None or R == 0:
         return -1
-    J = _ramp_interval(v, table, step, NOWHERE)
+    J = _ramp_interval(v, k, table, P, R, -1, 0, -1, 0)
     best = -1
     gap = vtol
     for j in (J - 1, J):
-        if 0 <= j < int(_get(table, step, _NRAMP)):
+        if 0 <= j < int(table[k, _col(P, R, _NRAMP)]):
             x = abs(v - table[k, _ramp_u(P, j)])
             if x <= gap:
                 best, gap = P + j, x
@@ -1151,226 +1105,10 @@ def _start_hit(v, table, step, general):
 
 
 @njit(cache=True, error_model="numpy")
-def _arrive(v, s, table, step, q, S, general):
-    """At breakpoint q's zero-slip velocity v at time s: the side the motion leaves to (+1, -1), or 0
-    when it sticks (G jumps across -w_q' there and the friction holds it), and the slip rate after."""
-    _, sig, _ = _line(table, step, q)
-    Ap, _, bp = _G(v, s, table, step, Sides(q, 1, -1, 0), S, np.nan, general)
-    gp = Ap - bp * v
-    atol = _get(table, step, _ATOL)
-    if gp + sig > atol:  # clearly forward: it cannot stick
-        return 1, gp + sig
-    Am, _, bm = _G(v, s, table, step, Sides(q, -1, -1, 0), S, np.nan, general)
-    gm = Am - bm * v
-    if gm + sig < -atol:
-        return -1, gm + sig
-    if _sticks(table, step, q, gp, gm, sig):
-        return 0, 0.0
-    if gp + sig > 0.0:
-        return 1, gp + sig
-    if gm + sig < 0.0:
-        return -1, gm + sig
-    return 1, 0.0  # G + sig = 0 on both sides: it moves with its breakpoint
+def _step(v, k, kp, table, P, R, c, S, max_events, general):
+    """One step (its length h is in the table) from velocity v (kp: the previous step, periodically).
 
-
-@njit(cache=True, inline="always", error_model="numpy")
-def _enter(v, table, step, kp, c, S, general):
-    """The motion at the step's start from velocity v, ``c`` the contact stuck at the end of the step
-    before (kp) or -1: (v, dv/dv so far, the breakpoint stuck to or -1, the sides).
-
-    c stays stuck across the node when the jump of w there is one a stuck contact can follow
-    (|dw| <= h G_max: the reconstruction of a smooth shape; not a kink of the shape, where the contact
-    must slip) and the friction holds it. Else a step may start exactly at a zero-slip velocity (where
-    the last one stuck): within round-off of it counts as on it, then exactly on it, and it decides there."""
-    k = step.k
-    if c >= 0:
-        o = _CW * c
-        jump = table[k, o + _W0] - table[kp, o + _W1]
-        vc = -table[k, o + _W0]
-        small = (jump if jump > 0.0 else -jump) <= _get(table, step, _H) * _get(table, step, _GMAX) and _get(
-            table, step, _KINK
-        ) == 0.0
-        if small and _holds(vc, 0.0, table, step, c, (-1, 0), S, general):
-            return vc, 0.0, c, NOWHERE
-    q = _start_hit(v, table, step, general)
-    if q < 0:
-        return v, 1.0, -1, NOWHERE
-    v = -_line(table, step, q)[0]
-    side, _ = _arrive(v, 0.0, table, step, q, S, general)
-    if side == 0:
-        return v, 0.0, q, NOWHERE
-    return v, 1.0, -1, Sides(q, side, -1, 0)
-
-
-@njit(cache=True, inline="always", error_model="numpy")
-def _release_event(gp, gm, dgp, dgm, rate, t_ev):
-    """While a contact sticks, viscous parts change the friction bounds G^+ + dgp t, G^- + dgm t along
-    v = -w_c(t), which must keep ``rate`` (-w_c') between them: the first time one stops holding it
-    before t_ev, as (t, ``EV_RELEASE_...``), else (t_ev, ``EV_END``)."""
-    ev = EV_END
-    if dgp > 0.0:
-        t = (rate - gp) / dgp
-        if 0.0 < t < t_ev:
-            t_ev, ev = t, EV_RELEASE_FORWARD
-    if dgm < 0.0:
-        t = (rate - gm) / dgm
-        if 0.0 < t < t_ev:
-            t_ev, ev = t, EV_RELEASE_BACKWARD
-    return t_ev, ev
-
-
-@njit(cache=True, inline="always", error_model="numpy")
-def _stuck_knot_event(v, s, table, step, stuck, S, t_ev, ev):
-    """While v = -w_c(t), the other Stribeck slips move linearly: the first knot one reaches before t_ev."""
-    k, P, _ = step
-    sc = table[k, _CW * stuck + _SIG]
-    vtol = _get(table, step, _VTOL)
-    for j in range(P):
-        rate = table[k, _CW * j + _SIG] - sc
-        if j == stuck or S.scale[step.k, j] == 0.0 or rate == 0.0:
-            continue
-        u = v + table[k, _CW * j + _W0] + table[k, _CW * j + _SIG] * s
-        lo, up = _knot_bounds(j, S)
-        for side, q in ((0, lo), (1, up)):
-            if q >= 0 and S.knot[j] != q and not (_breaks(table, step, j) and abs(S.knot_slip[j, q]) <= vtol):
-                t = (S.knot_slip[j, q] - u) / rate
-                if 0.0 < t < t_ev:
-                    t_ev, ev = t, _knot_event(step, j, side)
-    return t_ev, ev
-
-
-@njit(cache=True, inline="always", error_model="numpy")
-def _stuck_event(v, s, table, step, stuck, sides, S, general):
-    """The next event while breakpoint ``stuck`` holds v = -w_c(t) from time s: its friction stops
-    holding it, another breakpoint crosses its line, or a Stribeck slip reaches a knot. (t, event)."""
-    k, P, R = step
-    w0c, sc, _ = _line(table, step, stuck)
-    on2, side2 = sides.on2, sides.side2
-    Ap, bep, bp = _G(v, s, table, step, Sides(stuck, 1, on2, side2), S, -sc, general)
-    Am, bem, bm = _G(v, s, table, step, Sides(stuck, -1, on2, side2), S, -sc, general)
-    t_ev, ev = _release_event(Ap - bp * v, Am - bm * v, bep + bp * sc, bem + bm * sc, -sc, _get(table, step, _H) - s)
-    for n in range(_n_scanned(table, step, general)):
-        j = _scanned(table, step, n, general)
-        oj = _CW * j
-        if j == stuck or j == on2 or table[k, oj + _BP] == 0.0:
-            continue
-        rate = table[k, oj + _SIG] - sc
-        if rate != 0.0:
-            t = -((table[k, oj + _W0] - w0c) + rate * s) / rate
-            if 0.0 < t < t_ev:
-                t_ev, ev = t, j
-    if general is not None and sc != 0.0 and R > 0:
-        # v = -w_c(t) moves one way: the next ramp breakpoint ahead of it
-        up = 1 if -sc > 0.0 else -1
-        j = _ramp_interval(v, table, step, Sides(-1, up, on2, side2)) - (0 if up > 0 else 1)
-        if 0 <= j < int(_get(table, step, _NRAMP)) and P + j != on2:
-            t = (v - table[k, _ramp_u(P, j)]) / sc
-            if 0.0 < t < t_ev:
-                t_ev, ev = t, P + j
-    if S is not None:
-        t_ev, ev = _stuck_knot_event(v, s, table, step, stuck, S, t_ev, ev)
-    return t_ev, ev
-
-
-@njit(cache=True, inline="always", error_model="numpy")
-def _after_stuck(v, s, table, step, stuck, ev, sides, S, general):
-    """At event ``ev`` (not the step's end) of a stuck phase at (v, s): (the breakpoint stuck to or -1, sides).
-
-    A release frees the contact to the side it slips to; a ramp end or a knot changes G's slope only;
-    a crossing contact either passes (the stuck one holds), takes the stick over, or both slip, each to
-    the side its slip rate agrees with."""
-    on1, side1, side2 = sides.on1, sides.side1, sides.side2
-    if ev == EV_RELEASE_FORWARD or ev == EV_RELEASE_BACKWARD:
-        return -1, Sides(stuck, 1 if ev == EV_RELEASE_FORWARD else -1, -1, side2)
-    if _is_knot_event(step, ev):  # G continuous, only its slope changes
-        return stuck, Sides(on1, side1, -1, side2)
-    _, sc, _ = _line(table, step, stuck)
-    if ev >= step.P:  # a ramp end: G stays continuous, only its slope changes
-        return stuck, Sides(on1, side1, ev, 1 if -sc > 0.0 else -1)
-    dj = 1 if table[step.k, _CW * ev + _SIG] > sc else -1  # ev's side if v keeps following the stuck one
-    if _holds(v, s, table, step, stuck, (ev, dj), S, general):
-        return stuck, Sides(on1, side1, ev, dj)
-    if _holds(v, s, table, step, ev, (stuck, -dj), S, general):
-        return ev, Sides(on1, side1, stuck, -dj)
-    # neither holds: both slip, on the sides whose slip rates agree with the motion
-    sb = table[step.k, _CW * ev + _SIG]
-    for sa_side, sb_side in ((1, 1), (-1, -1), (1, -1), (-1, 1)):
-        both = Sides(stuck, sa_side, ev, sb_side)
-        A, _, b = _G(v, s, table, step, both, S, np.nan, general)
-        gg = A - b * v
-        if (gg + sc) * sa_side > 0.0 and (gg + sb) * sb_side > 0.0:
-            return -1, both
-    return -1, Sides(stuck, 1, ev, 1)
-
-
-@njit(cache=True, inline="always", error_model="numpy")
-def _free_knot_event(v, s, flow, table, step, S, t_ev, ev):
-    """In free flow, the first Stribeck slip to reach a knot of its table before t_ev."""
-    k = step.k
-    vtol = _get(table, step, _VTOL)
-    for i in range(step.P):
-        if S.scale[step.k, i] == 0.0:
-            continue
-        o = _CW * i
-        lo, up = _knot_bounds(i, S)
-        for side, q in ((0, lo), (1, up)):
-            # a knot at zero slip of a breakpoint is that breakpoint's event (it may stick)
-            if q >= 0 and not (_breaks(table, step, i) and abs(S.knot_slip[i, q]) <= vtol):
-                on = S.knot[i] == q
-                fc = 0.0 if on else v + table[k, o + _W0] + table[k, o + _SIG] * s - S.knot_slip[i, q]
-                t = _next_root(fc, flow, table[k, o + _SIG], t_ev, on)
-                if t < t_ev:
-                    t_ev, ev = t, _knot_event(step, i, side)
-    return t_ev, ev
-
-
-@njit(cache=True, inline="always", error_model="numpy")
-def _free_event(v, s, flow, table, step, sides, S, general):
-    """The next event of free flow from (v, s): a slip reaching zero (contact or ramp breakpoint) or a
-    Stribeck knot, as (t, event); (time left, ``EV_END``) when none comes before the step's end."""
-    k, P, R = step
-    on1, on2 = sides.on1, sides.on2
-    t_ev = _get(table, step, _H) - s
-    ev = EV_END
-    for n in range(_n_scanned(table, step, general)):
-        i = _scanned(table, step, n, general)
-        o = _CW * i
-        if table[k, o + _BP] == 0.0:
-            continue
-        sig = table[k, o + _SIG]
-        t = _next_root(v + table[k, o + _W0] + sig * s, flow, sig, t_ev, i == on1 or i == on2)
-        if t < t_ev:
-            t_ev, ev = t, i
-    if general is not None and R > 0:
-        # the ramp breakpoints stand still over the step: v meets the nearest one below or above first
-        J = _ramp_interval(v, table, step, sides)
-        for j in (J - 1, J):
-            if 0 <= j < int(_get(table, step, _NRAMP)):
-                q = P + j
-                t = _next_root(v - table[k, _ramp_u(P, j)], flow, 0.0, t_ev, q == on1 or q == on2)
-                if t < t_ev:
-                    t_ev, ev = t, q
-    if S is not None:
-        t_ev, ev = _free_knot_event(v, s, flow, table, step, S, t_ev, ev)
-    return t_ev, ev
-
-
-@njit(cache=True, inline="always", error_model="numpy")
-def _on_knot(v, s, ev, table, step, S):
-    """The velocity exactly on the knot event ``ev`` reaches at time s (v unchanged without Stribeck data)."""
-    if S is None:
-        return v
-    i = (ev - step.P - 2 * step.R) // 2
-    lo, up = _knot_bounds(i, S)
-    o = _CW * i
-    return S.knot_slip[i, up if (ev - step.P - 2 * step.R) % 2 else lo] - (table[step.k, o + _W0] + table[step.k, o + _SIG] * s)
-
-
-@njit(cache=True, error_model="numpy")
-def _step(v, table, step, kp, c, S, max_events, general):
-    """One step (its length h is in the table) from velocity v; ``kp``: the step before (periodically).
-
-    ``c``: the contact stuck at the end of that step (or -1); ``S``: the ``Stribeck`` data, or None.
+    ``c``: the contact stuck at the end of step kp (or -1); ``S``: the Stribeck data (``_run``).
     Free flight between events is ``v' = A + beta t - b v`` in closed form; an event is a
     contact's slip reaching zero (its zero-slip velocity moves with the shape), a ramp end, or a
     Stribeck slip reaching a knot of its table (G continuous: only its slope changes there).
@@ -1379,44 +1117,225 @@ def _step(v, table, step, kp, c, S, max_events, general):
     longer hold it; a crossing contact may take the stick over.
     Returns (v1, integral of v, dv1/dv, status).
     """
-    v, d, stuck, sides = _enter(v, table, step, kp, c, S, general)
+    h = table[k, _col(P, R, _H)]
+    vtol = table[k, _col(P, R, _VTOL)]
+    n_events = _n_scanned(k, table, P, R, general)
     s = 0.0
     x = 0.0
+    d = 1.0
+    stuck = -1
+    z1 = -1
+    s1 = 0
+    z2 = -1
+    s2 = 0
+    if c >= 0:
+        # carried across the node when the jump of w there is one a stuck contact can follow (|dw| <= h G_max:
+        # the reconstruction of a smooth shape; not a kink of the shape, where the contact must slip) and the
+        # friction holds it
+        o = _CW * c
+        jump = table[k, o + _W0] - table[kp, o + _W1]
+        vc = -table[k, o + _W0]
+        small = (jump if jump > 0.0 else -jump) <= h * table[k, _col(P, R, _GMAX)] and table[k, _col(P, R, _KINK)] == 0.0
+        if small and _holds(vc, 0.0, k, table, P, R, c, -1, 0, S, general):
+            stuck = c
+            v = vc
+            d = 0.0
+    if stuck < 0:
+        # a step may start exactly at a zero-slip velocity (where the last one stuck): decide there
+        # (within round-off of its zero-slip velocity counts as on it, then exactly on it)
+        q = _start_hit(v, k, table, P, R, vtol, general)
+        if q >= 0:
+            v = -_line(k, table, P, q)[0]
+            s1, _ = _arrive(v, 0.0, k, table, P, R, q, S, general)
+            if s1 == 0:
+                stuck = q
+                d = 0.0
+            else:
+                z1 = q
     for _ in range(max_events):
         if stuck >= 0:
-            t_ev, ev = _stuck_event(v, s, table, step, stuck, sides, S, general)
-            w0c, sc, w1c = _line(table, step, stuck)
+            w0c, sc, w1c = _line(k, table, P, stuck)
+            Ap, bep, bp = _G(v, s, k, table, P, R, stuck, 1, z2, s2, S, -sc, general)
+            Am, bem, bm = _G(v, s, k, table, P, R, stuck, -1, z2, s2, S, -sc, general)
+            gp = Ap - bp * v
+            gm = Am - bm * v
+            r = -sc
+            t_ev = h - s
+            ev = EV_END
+            # viscous parts change the friction bounds along v = -w_c(t): they may stop holding
+            dgp = bep + bp * sc
+            dgm = bem + bm * sc
+            if dgp > 0.0:
+                t = (r - gp) / dgp
+                if 0.0 < t < t_ev:
+                    t_ev, ev = t, EV_RELEASE_FORWARD
+            if dgm < 0.0:
+                t = (r - gm) / dgm
+                if 0.0 < t < t_ev:
+                    t_ev, ev = t, EV_RELEASE_BACKWARD
+            for n in range(n_events):
+                j = _scanned(k, table, P, R, n, general)
+                oj = _CW * j
+                if j == stuck or j == z2 or table[k, oj + _BP] == 0.0:
+                    continue
+                rate = table[k, oj + _SIG] - sc
+                if rate != 0.0:
+                    t = -((table[k, oj + _W0] - w0c) + rate * s) / rate
+                    if 0.0 < t < t_ev:
+                        t_ev, ev = t, j
+            if general is not None and sc != 0.0 and R > 0:
+                # v = -w_c(t) moves one way: the next ramp breakpoint ahead of it
+                up = 1 if -sc > 0.0 else -1
+                j = _ramp_interval(v, k, table, P, R, -1, up, z2, s2) - (0 if up > 0 else 1)
+                if 0 <= j < int(table[k, _col(P, R, _NRAMP)]) and P + j != z2:
+                    t = (v - table[k, _ramp_u(P, j)]) / sc
+                    if 0.0 < t < t_ev:
+                        t_ev, ev = t, P + j
+            if S is not None:
+                # other Stribeck slips move linearly along v = -w_c(t): the next knot they reach
+                for j in range(P):
+                    rate = table[k, _CW * j + _SIG] - sc
+                    if j == stuck or S.scale[k, j] == 0.0 or rate == 0.0:
+                        continue
+                    u = v + table[k, _CW * j + _W0] + table[k, _CW * j + _SIG] * s
+                    lo, up = _psi_bounds(j, S)
+                    for side, q in ((0, lo), (1, up)):
+                        if q >= 0 and S.knot[j] != q and not (_breaks(k, table, j) and abs(S.knot_slip[j, q]) <= vtol):
+                            t = (S.knot_slip[j, q] - u) / rate
+                            if 0.0 < t < t_ev:
+                                t_ev, ev = t, P + 2 * R + 2 * j + side
             x -= (w0c + sc * (s + 0.5 * t_ev)) * t_ev
             if ev == EV_END:
                 return -w1c, x, 0.0, STATUS_OK
             s += t_ev
             v = -(w0c + sc * s)
-            stuck, sides = _after_stuck(v, s, table, step, stuck, ev, sides, S, general)
+            z2 = -1
+            if ev == EV_RELEASE_FORWARD or ev == EV_RELEASE_BACKWARD:
+                z1, s1 = stuck, (1 if ev == EV_RELEASE_FORWARD else -1)
+                stuck = -1
+                continue
+            if ev >= P + 2 * R:  # a Stribeck knot: G continuous, only its slope changes
+                continue
+            if ev >= P:  # a ramp end: G stays continuous, only its slope changes
+                z2, s2 = ev, (1 if -sc > 0.0 else -1)
+                continue
+            dj = 1 if table[k, _CW * ev + _SIG] > sc else -1  # ev's side if v keeps following the stuck one
+            if _holds(v, s, k, table, P, R, stuck, ev, dj, S, general):
+                z2, s2 = ev, dj
+                continue
+            if _holds(v, s, k, table, P, R, ev, stuck, -dj, S, general):
+                z2, s2 = stuck, -dj
+                stuck = ev
+                continue
+            # neither holds: both slip, on the sides whose slip rates agree with the motion
+            z1, z2 = stuck, ev
+            stuck = -1
+            _, sa, _ = _line(k, table, P, z1)
+            sb = table[k, _CW * z2 + _SIG]
+            s1, s2 = 1, 1
+            for sa_side, sb_side in ((1, 1), (-1, -1), (1, -1), (-1, 1)):
+                A, _, b = _G(v, s, k, table, P, R, z1, sa_side, z2, sb_side, S, np.nan, general)
+                gg = A - b * v
+                if (gg + sa) * sa_side > 0.0 and (gg + sb) * sb_side > 0.0:
+                    s1, s2 = sa_side, sb_side
+                    break
             continue
-        A, beta, b = _G(v, s, table, step, sides, S, np.nan, general)
-        flow = Flow(A - b * v, beta, b)
-        t_ev, ev = _free_event(v, s, flow, table, step, sides, S, general)
+        # free flight
+        A, beta, b = _G(v, s, k, table, P, R, z1, s1, z2, s2, S, np.nan, general)
+        g = A - b * v
+        t_ev = h - s
+        ev = EV_END
+        for n in range(n_events):
+            i = _scanned(k, table, P, R, n, general)
+            o = _CW * i
+            if table[k, o + _BP] == 0.0:
+                continue
+            sig = table[k, o + _SIG]
+            t = _next_root(v + table[k, o + _W0] + sig * s, g, beta, b, sig, t_ev, i == z1 or i == z2)
+            if t < t_ev:
+                t_ev, ev = t, i
+        if general is not None and R > 0:
+            # the ramp breakpoints stand still over the step: v meets the nearest one below or above first
+            J = _ramp_interval(v, k, table, P, R, z1, s1, z2, s2)
+            for j in (J - 1, J):
+                if 0 <= j < int(table[k, _col(P, R, _NRAMP)]):
+                    q = P + j
+                    t = _next_root(v - table[k, _ramp_u(P, j)], g, beta, b, 0.0, t_ev, q == z1 or q == z2)
+                    if t < t_ev:
+                        t_ev, ev = t, q
+        if S is not None:
+            for i in range(P):
+                if S.scale[k, i] == 0.0:
+                    continue
+                o = _CW * i
+                lo, up = _psi_bounds(i, S)
+                for side, q in ((0, lo), (1, up)):
+                    # a knot at zero slip of a breakpoint is that breakpoint's event (it may stick)
+                    if q >= 0 and not (_breaks(k, table, i) and abs(S.knot_slip[i, q]) <= vtol):
+                        on = S.knot[i] == q
+                        fc = 0.0 if on else v + table[k, o + _W0] + table[k, o + _SIG] * s - S.knot_slip[i, q]
+                        t = _next_root(fc, g, beta, b, table[k, o + _SIG], t_ev, on)
+                        if t < t_ev:
+                            t_ev, ev = t, P + 2 * R + 2 * i + side
         e, p1, p2, p3 = _flow_coefficients(b, t_ev)
-        x += v * t_ev + flow.g * p2 + beta * p3
+        x += v * t_ev + g * p2 + beta * p3
         if ev == EV_END:
-            return v + flow.g * p1 + beta * p2, x, d * e, STATUS_OK
-        s += t_ev
+            return v + g * p1 + beta * p2, x, d * e, STATUS_OK
+        if ev >= P + 2 * R:  # a Stribeck knot: lands exactly on it, no saltation (G continuous)
+            if S is not None:
+                i = (ev - P - 2 * R) // 2
+                lo, up = _psi_bounds(i, S)
+                s += t_ev
+                o = _CW * i
+                v = S.knot_slip[i, up if (ev - P - 2 * R) % 2 else lo] - (table[k, o + _W0] + table[k, o + _SIG] * s)
+            d *= e
+            z1 = -1
+            z2 = -1
+            continue
+        if ev < P:
+            sig = table[k, _CW * ev + _SIG]
+            rel = g * e + beta * p1 + sig  # slip rate on arrival
+            s += t_ev
+            v = -(table[k, _CW * ev + _W0] + sig * s)
+        else:
+            sig = 0.0
+            rel = g * e + beta * p1
+            s += t_ev
+            v = table[k, _ramp_u(P, ev - P)]
         d *= e
-        if _is_knot_event(step, ev):  # lands exactly on it, no saltation (G continuous)
-            v = _on_knot(v, s, ev, table, step, S)
-            sides = Sides(-1, sides.side1, -1, sides.side2)
+        z2 = -1
+        s1, after = _arrive(v, s, k, table, P, R, ev, S, general)
+        if s1 == 0:
+            stuck, z1 = ev, -1
+            d = 0.0
             continue
-        w0, sig, _ = _line(table, step, ev)
-        rel = flow.g * e + beta * p1 + sig  # slip rate on arrival
-        v = -(w0 + sig * s) if ev < step.P else table[step.k, _ramp_u(step.P, ev - step.P)]
-        side, after = _arrive(v, s, table, step, ev, S, general)
-        if side == 0:
-            stuck, d, sides = ev, 0.0, Sides(-1, 0, -1, sides.side2)
-            continue
-        sides = Sides(ev, side, -1, sides.side2)
+        z1 = ev
         if rel != 0.0 and after != 0.0:
             d *= after / rel  # saltation ratio: slip rates after and before the crossing
     return v, x, d, STATUS_EVENTS
+
+
+@njit(cache=True, error_model="numpy")
+def _arrive(v, s, k, table, P, R, q, S, general):
+    """At breakpoint q's zero-slip velocity v at time s: the side the motion leaves to (+1, -1), or 0
+    when it sticks (G jumps across -w_q' there and the friction holds it), and the slip rate after."""
+    _, sig, _ = _line(k, table, P, q)
+    Ap, _, bp = _G(v, s, k, table, P, R, q, 1, -1, 0, S, np.nan, general)
+    gp = Ap - bp * v
+    atol = table[k, _col(P, R, _ATOL)]
+    if gp + sig > atol:  # clearly forward: it cannot stick
+        return 1, gp + sig
+    Am, _, bm = _G(v, s, k, table, P, R, q, -1, -1, 0, S, np.nan, general)
+    gm = Am - bm * v
+    if gm + sig < -atol:
+        return -1, gm + sig
+    if _sticks(k, table, P, R, q, gp, gm, sig):
+        return 0, 0.0
+    if gp + sig > 0.0:
+        return 1, gp + sig
+    if gm + sig < 0.0:
+        return -1, gm + sig
+    return 1, 0.0  # G + sig = 0 on both sides: it moves with its breakpoint
 
 
 MODE_PLAIN = 0
@@ -1462,14 +1381,13 @@ def _run(v, periods, gait, rec, mode):
     for q in range(periods):
         for k in range(n):
             kp = k - 1 if k > 0 else n - 1
-            step = Step(k, P, R)
-            c = _stuck_contact(v, table, kp, P)
+            c = _stuck_contact(v, kp, table, P)
             if stribeck:
-                v, dx, dk, status = _step(v, table, step, kp, c, S, max_events, 1)
+                v, dx, dk, status = _step(v, k, kp, table, P, R, c, S, max_events, 1)
             elif plain:
-                v, dx, dk, status = _step(v, table, step, kp, c, None, max_events, None)
+                v, dx, dk, status = _step(v, k, kp, table, P, R, c, None, max_events, None)
             else:
-                v, dx, dk, status = _step(v, table, step, kp, c, None, max_events, 1)
+                v, dx, dk, status = _step(v, k, kp, table, P, R, c, None, max_events, 1)
             if status != STATUS_OK:
                 return v, x, d, status
             x += dx
@@ -1607,8 +1525,8 @@ def trajectory(v, periods, gait):
     return vs, xs, stuck, status
 
 
-@njit(cache=True, inline="always", error_model="numpy")
-def _phi(v, gait, rec, joined):
+@njit(cache=True, error_model="numpy")
+def _poincare_map(v, gait, rec, joined):
     """Poincare map inside a search: joins the previous evaluation's motion (``rec``) when it can."""
     return _run(v, 1, gait, rec, MODE_JOIN if joined else MODE_RECORD)
 
@@ -1637,11 +1555,11 @@ def _search_edge(lo, hi, want_low, search, gait, rec):
             return 0.5 * (lo + hi), used, STATUS_PERIODS
         cand = 0.5 * (lo + hi)
         if newton:
-            vT, _, d, _ = _phi(out, gait, rec, True)
+            vT, _, d, _ = _poincare_map(out, gait, rec, True)
             used += 1
             if d < 1.0 and lo < out + (vT - out) / (1.0 - d) < hi:
                 cand = out + (vT - out) / (1.0 - d)
-        vT, _, _, _ = _phi(cand, gait, rec, True)
+        vT, _, _, _ = _poincare_map(cand, gait, rec, True)
         used += 1
         if _outside(vT - cand, search.g_tol, want_low):
             lo, hi = (cand, hi) if want_low else (lo, cand)
@@ -1651,7 +1569,7 @@ def _search_edge(lo, hi, want_low, search, gait, rec):
             # probe just beyond the proposal: closes the bracket when the proposal was exact
             pr = cand - probe if want_low else cand + probe
             if lo < pr < hi:
-                vT, _, _, _ = _phi(pr, gait, rec, True)
+                vT, _, _, _ = _poincare_map(pr, gait, rec, True)
                 used += 1
                 if _outside(vT - pr, search.g_tol, want_low):
                     lo, hi = (pr, hi) if want_low else (lo, pr)
@@ -1667,7 +1585,7 @@ def _fixed_point(v_start, lo, hi, search, gait, rec):
     v = v_start if lo < v_start < hi else 0.5 * (lo + hi)
     used = 0
     while used < search.max_periods:
-        vT, dx, d, st = _phi(v, gait, rec, used > 0)
+        vT, dx, d, st = _poincare_map(v, gait, rec, used > 0)
         used += 1
         if st != STATUS_OK:
             return np.nan, np.nan, np.nan, np.inf, lo, hi, used, st
@@ -1698,8 +1616,8 @@ def monotone_attractor(v_start, v_lo, v_hi, search, gait, rec):
     if st != STATUS_OK:
         return Attractor(np.nan, np.nan, np.nan, np.nan, np.nan, np.inf, used, st)
     eps = 0.5 * search.width_tol
-    vm, _, _, _ = _phi(root - eps, gait, rec, True)
-    vp, _, _, _ = _phi(root + eps, gait, rec, True)
+    vm, _, _, _ = _poincare_map(root - eps, gait, rec, True)
+    vp, _, _, _ = _poincare_map(root + eps, gait, rec, True)
     used += 2
     below = vm - (root - eps) > search.g_tol  # g > 0 just below the root: alpha is the root
     above = vp - (root + eps) < -search.g_tol
@@ -1707,8 +1625,8 @@ def monotone_attractor(v_start, v_lo, v_hi, search, gait, rec):
         return Attractor(root, root, dx_root, dx_root, d_root, res, used, STATUS_OK)
     alpha, ua, sa = (root, 0, STATUS_OK) if below else _search_edge(lo, root - eps, True, search, gait, rec)
     beta, ub, sb = (root, 0, STATUS_OK) if above else _search_edge(root + eps, hi, False, search, gait, rec)
-    va, dxa, da, _ = _phi(alpha, gait, rec, True)
-    vb, dxb, _, _ = _phi(beta, gait, rec, True)
+    va, dxa, da, _ = _poincare_map(alpha, gait, rec, True)
+    vb, dxb, _, _ = _poincare_map(beta, gait, rec, True)
     res = abs(va - alpha) if abs(va - alpha) > abs(vb - beta) else abs(vb - beta)
     return Attractor(alpha, beta, dxa, dxb, da, res, used + ua + ub + 2, sa if sa != STATUS_OK else sb)
 

@@ -84,7 +84,7 @@ def test_ramp_and_folded_forces_equal_the_direct_sum(s, vs):
         for v in vs + list(ends[:4] + 1e-7):
             if np.min(np.abs(ends - v)) < 1e-9:
                 continue  # exactly on a breakpoint the side decides: not a direct sum
-            A, beta, b = K._coeffs(v, 0.0, D, K.Step(k, P, R), K.NOWHERE, 1)
+            A, beta, b = K._coeffs(v, 0.0, k, D, P, R, -1, 0, -1, 0, 1)
             assert A - b * v == pytest.approx(direct_G(s, D, k, v), abs=1e-12 * scale), (k, v, D[k].tolist())
 
 
