@@ -76,8 +76,7 @@ def direct_G(s: ce.SampledCrawler, D: np.ndarray, k: int, v: float) -> float:
 
 @given(ramp_crawlers(), st.lists(st.floats(-1.5, 1.5, **finite), min_size=1, max_size=8))
 def test_ramp_and_folded_forces_equal_the_direct_sum(s, vs):
-    D, _, _ = K.build_tables(s.raw())
-    D = D[0]
+    D = K.build_tables(s.raw()).table[0]
     P, R = s.w.shape[2], s.ramp_wa.shape[2]
     ends = np.concatenate([-s.ramp_wa[0].ravel(), -s.ramp_wb[0].ravel(), -D[:, [K._CW * i + K._W0 for i in range(P)]].ravel()])
     scale = 1.0 + np.abs(s.ramp_mu_plus).sum() + np.abs(s.ramp_mu_minus).sum() + np.abs(s.load).max() + 1.0
