@@ -1116,6 +1116,10 @@ def _step(v, k, kp, table, P, R, c, S, max_events, general):
     ``v = -w_c(t)`` until another breakpoint crosses it or (viscous laws) the friction can no
     longer hold it; a crossing contact may take the stick over.
     Returns (v1, integral of v, dv1/dv, status).
+
+    One function, sides as scalars: numba compiles ``_coeffs`` and ``_holds`` once for each literal
+    side a call passes (a stuck contact's +1 / -1), which a tuple of sides would hide; a split into
+    inlined phases carrying a ``Sides`` tuple measured 1.2x slower (``benchmarks/RESULTS.md``).
     """
     h = table[k, _col(P, R, _H)]
     vtol = table[k, _col(P, R, _VTOL)]

@@ -420,8 +420,8 @@ def _monotone(
         verdict = _refine(g, sampled.n_steps, resample, lo[j : j + 1], hi[j : j + 1], scale[j : j + 1], tol, width[j])
         if verdict is not None:
             fine, n_steps[j], messages[j] = verdict
-            for field, values in zip(out, fine):
-                field[j] = values[0]
+            for mine, refined in zip(out, fine):
+                mine[j] = refined[0]
     ok = (st == K.STATUS_OK) & np.isfinite(out.alpha)
     T = sampled.period
     r.alpha[idx], r.beta[idx] = out.alpha, out.beta
