@@ -58,10 +58,11 @@ HYPERPARAMS: dict[str, dict[str, dict[str, Any]]] = {
     "crawler_env/ContinuousGait-v0": {**_DISCRETE_GAIT, "ppo": dict(_DISCRETE_GAIT["ppo"], learning_rate=3e-3)},
     "crawler_env/DiscreteControl-v0": {
         **_DISCRETE_GAIT,
-        # greedy per period (gamma 0) with the gait envs' settings: the closed loop's policy reaches 0.949 of
-        # the best fixed gait from every initial state at 65536 periods, against 0.108 with gamma 0.9, lr 3e-4
-        # at 16384 (benchmarks/RESULTS.md): a period's start velocity barely changes the best gait for it
-        "ppo": _DISCRETE_GAIT["ppo"],
+        # greedy per period (gamma 0) with the gait envs' settings, against 0.108 of the best fixed gait with
+        # gamma 0.9, lr 3e-4 at 16384 (benchmarks/RESULTS.md): a period's start velocity barely changes the best gait for it;
+        # lr decaying linearly to 0 (the zoo's "lin_"): the mean gait settles instead of jittering at the end;
+        # 0.970 / 0.975 / 0.955 of the best fixed gait at seeds 0 / 1 / 2, against 0.949 / 0.930 / 0.926 at 1e-3
+        "ppo": dict(_DISCRETE_GAIT["ppo"], learning_rate="lin_3e-3"),
         "sac": dict(_DISCRETE_GAIT["sac"], gamma=0.9),
         "td3": dict(_DISCRETE_GAIT["td3"], gamma=0.9),
     },
@@ -83,9 +84,31 @@ def hyperparams_for(env_id: str, algo: str) -> dict[str, Any]:
     return copy.deepcopy(HYPERPARAMS[env_id][algo])
 
 
+SCHEDULED = ("learning_rate", "clip_range")
+"""Hyperparameters that may be given as the zoo's ``"lin_<value>"``: linear from value to 0 over training."""
+
+
 def sb3_kwargs(hyperparams: dict[str, Any], n_actions: int) -> dict[str, Any]:
-    """Keyword arguments for the SB3 constructor: the zoo-style ``noise_type``/``noise_std`` become an action noise."""
+    """Keyword arguments for the SB3 constructor: the zoo-style ``noise_type``/``noise_std`` become an action
+    noise, and ``"lin_<value>"`` (``learning_rate``, ``clip_range``) SB3's ``LinearSchedule(value, 0, 1)``, as
+    rl-zoo3 reads the same files.
+
+    Raises:
+        ValueError: for a string that is not ``"lin_<number>"``.
+    """
     kwargs = dict(hyperparams)
+    for key in SCHEDULED:
+        value = kwargs.get(key)
+        if isinstance(value, str):
+            from stable_baselines3.common.utils import LinearSchedule
+
+            kind, _, start = value.partition("_")
+            try:
+                if kind != "lin":
+                    raise ValueError
+                kwargs[key] = LinearSchedule(float(start), 0.0, 1.0)
+            except ValueError:
+                raise ValueError(f"{key} {value!r}: give a number or 'lin_<number>' (linear to 0)") from None
     noise, std = kwargs.pop("noise_type", None), kwargs.pop("noise_std", None)
     if noise is not None:
         import numpy as np

@@ -145,3 +145,22 @@ def test_force_replaces_only_a_previous_run(tmp_path, monkeypatch):
     assert not (run / "metrics.json").exists() and run.is_dir() and not any(run.iterdir())
     with pytest.raises(FileExistsError, match="is a file"):
         prepare_output(TrainOptions(out=str(tmp_path / "keep.txt"), force=True))
+
+
+def test_zoo_style_linear_schedules_become_sb3_schedules():
+    # "lin_<value>" is rl-zoo3's spelling; train.py must read the same data the same way
+    import gymnasium as gym
+    from stable_baselines3 import PPO
+
+    from agents.hyperparams import hyperparams_for, sb3_kwargs
+
+    kw = sb3_kwargs({"learning_rate": "lin_3e-3", "clip_range": 0.2}, 4)
+    assert [kw["learning_rate"](p) for p in (1.0, 0.5, 0.0)] == pytest.approx([3e-3, 1.5e-3, 0.0])
+    assert kw["clip_range"] == 0.2
+    for bad in ("cos_1e-3", "lin_x", "lin"):
+        with pytest.raises(ValueError, match="lin_<number>"):
+            sb3_kwargs({"learning_rate": bad}, 4)
+    env = gym.make("crawler_env/DiscreteControl-v0")
+    hp = hyperparams_for("crawler_env/DiscreteControl-v0", "ppo")
+    model = PPO("MlpPolicy", env, **sb3_kwargs(hp, env.action_space.shape[0]))
+    assert model.lr_schedule(1.0) == pytest.approx(3e-3) and model.lr_schedule(0.0) == 0.0
