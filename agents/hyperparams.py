@@ -58,10 +58,10 @@ HYPERPARAMS: dict[str, dict[str, dict[str, Any]]] = {
     "crawler_env/ContinuousGait-v0": {**_DISCRETE_GAIT, "ppo": dict(_DISCRETE_GAIT["ppo"], learning_rate=3e-3)},
     "crawler_env/DiscreteControl-v0": {
         **_DISCRETE_GAIT,
-        # greedy per period (gamma 0) with the gait envs' settings, against 0.108 of the best fixed gait with
-        # gamma 0.9, lr 3e-4 at 16384 (benchmarks/RESULTS.md): a period's start velocity barely changes the best gait for it;
-        # lr decaying linearly to 0 (the zoo's "lin_"): the mean gait settles instead of jittering at the end;
-        # 0.970 / 0.975 / 0.955 of the best fixed gait at seeds 0 / 1 / 2, against 0.949 / 0.930 / 0.926 at 1e-3
+        # greedy per period (gamma 0) with the gait envs' settings: a period's start velocity barely changes the
+        # best gait for it (gamma 0.9, lr 3e-4 gave 0.108 of the best fixed gait). The lr decays linearly to 0 (the
+        # zoo's "lin_") so the mean gait settles instead of jittering at the end: 0.942-0.975 of the best fixed
+        # gait over seeds 0-4, against 0.926-0.949 at a constant 1e-3 (benchmarks/RESULTS.md)
         "ppo": dict(_DISCRETE_GAIT["ppo"], learning_rate="lin_3e-3"),
         "sac": dict(_DISCRETE_GAIT["sac"], gamma=0.9),
         "td3": dict(_DISCRETE_GAIT["td3"], gamma=0.9),
@@ -104,11 +104,12 @@ def sb3_kwargs(hyperparams: dict[str, Any], n_actions: int) -> dict[str, Any]:
 
             kind, _, start = value.partition("_")
             try:
-                if kind != "lin":
-                    raise ValueError
-                kwargs[key] = LinearSchedule(float(start), 0.0, 1.0)
+                initial = float(start) if kind == "lin" else None
             except ValueError:
-                raise ValueError(f"{key} {value!r}: give a number or 'lin_<number>' (linear to 0)") from None
+                initial = None
+            if initial is None:
+                raise ValueError(f"{key} {value!r}: give a number or 'lin_<number>' (linear to 0)")
+            kwargs[key] = LinearSchedule(initial, 0.0, 1.0)
     noise, std = kwargs.pop("noise_type", None), kwargs.pop("noise_std", None)
     if noise is not None:
         import numpy as np

@@ -508,16 +508,16 @@ def _iterate(
     v0 = np.ascontiguousarray(v0, dtype=float)
     lo, hi = (float(np.nan_to_num(x[0], nan=sign * np.inf)) for x, sign in zip(sampled.dissipation_bounds(False), (-1, 1)))
     search = K.OrbitSearch(lo, hi, float(v_tol), K.ROUNDOFF * scale, int(max_periods), bool(accelerate))
-    H, limit, disp, used, finite, done, st = K.iterate_orbits(v0, search, sampled.gait(0))
-    if st != K.STATUS_OK:
+    orbits = K.iterate_orbits(v0, search, sampled.gait(0))
+    if orbits.status != K.STATUS_OK:
         raise SolverError("event bound exceeded in a step: the sampled data are not finite")
-    vbar = disp / sampled.period[0]
-    if accelerate:
-        periods = used
-    else:
-        close = np.abs(H - limit[:, None]) <= np.where(finite, K.ROUNDOFF * scale, 10 * v_tol)[:, None]
-        periods = np.where(done, np.argmax(close, axis=1), used)
-    return ConvergenceReport(v0, limit, vbar, periods, finite, done, np.full(v0.size, -1))
+    vbar = orbits.displacement / sampled.period[0]
+    periods = orbits.periods
+    if not accelerate:
+        tol_reached = np.where(orbits.exact, K.ROUNDOFF * scale, 10 * v_tol)[:, None]
+        close = np.abs(orbits.history - orbits.limit[:, None]) <= tol_reached
+        periods = np.where(orbits.settled, np.argmax(close, axis=1), orbits.periods)
+    return ConvergenceReport(v0, orbits.limit, vbar, periods, orbits.exact, orbits.settled, np.full(v0.size, -1))
 
 
 def converge(

@@ -85,6 +85,11 @@ def chain_positions(lengths: np.ndarray, masses: np.ndarray) -> np.ndarray:
     The one chain formula every path uses: ``DiscreteCrawler`` and the discrete gait space's batches."""
     lengths = np.asarray(lengths, dtype=float)
     x = np.concatenate([np.zeros(lengths.shape[:-1] + (1,)), np.cumsum(lengths, axis=-1)], axis=-1)
+    return relative_to_barycentre(x, masses)
+
+
+def relative_to_barycentre(x: np.ndarray, masses: np.ndarray) -> np.ndarray:
+    """Positions (or rates) of masses in any frame, shape (..., n), as seen from their barycentre."""
     m = np.asarray(masses, dtype=float)
     return x - (x @ m / m.sum())[..., None]
 
@@ -210,8 +215,7 @@ class DiscreteCrawler:
             rates = rates[:, :0]
         if self.links is not None:
             return chain_positions(rates, self.masses)
-        m = np.asarray(self.masses)
-        return rates - (rates @ m / m.sum())[:, None]
+        return relative_to_barycentre(rates, self.masses)
 
     def relative_positions(self, t: np.ndarray) -> np.ndarray:
         """``z_i(t)``: positions relative to the barycentre, m, shape (len(t), n)."""
@@ -219,9 +223,7 @@ class DiscreteCrawler:
         if self.links is not None:
             lengths = np.stack([s(t) for s in self.links], axis=-1) if self.links else np.zeros(t.shape + (0,))
             return chain_positions(lengths, self.masses)
-        x = np.stack([s(t) for s in self.positions], axis=-1)
-        m = np.asarray(self.masses)
-        return x - (x @ m / m.sum())[..., None]
+        return relative_to_barycentre(np.stack([s(t) for s in self.positions], axis=-1), self.masses)
 
     def sample(self, n_steps: int = DEFAULT_STEPS) -> SampledCrawler:
         """The crawler on ``n_steps`` steps per period (see ``sampled.py``).

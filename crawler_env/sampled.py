@@ -142,8 +142,7 @@ class SampledCrawler:
 
     def gait(self, g: int) -> K.Gait:
         """The integration's data of gait g alone (``_kernels.Gait``)."""
-        t = self.tables
-        return K.Gait(t.table[g], bool(t.has_stribeck[g]), t.stribeck_scale[g], t.knot_slip[g], t.knot_psi[g], t.n_knots[g])
+        return K.Gait(*(field[g] for field in self.tables))  # Tables holds Gait's fields with a batch axis
 
     def select(self, index: np.ndarray | Sequence[int]) -> SampledCrawler:
         """The gaits at ``index`` as a new batch (every array indexed on its batch axis)."""
