@@ -26,12 +26,25 @@ import math
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit, prange
+from numba import njit, prange, types
+from numba.extending import overload
+
+from ._numba_cache import prune_stale_indexes
 
 
 class Raw(NamedTuple):
     """The arrays of a sampled batch the kernels read (``SampledCrawler.raw()``; see ``sampled.py``
-    for shapes and units): numba compiles a NamedTuple, so no kernel reads a field by position."""
+    for shapes and units): numba compiles a NamedTuple, so no kernel reads a field by position.
+
+    ``stribeck`` is None when no contact of the batch has a Stribeck table, else True. It is a
+    type, not a value, to numba: a batch without Stribeck friction runs kernels compiled without
+    the Stribeck path (numba drops an ``is None`` branch on an argument of that type before typing
+    it), so a dry run never waits for that path to compile (about half the cold start).
+
+    ``general`` is None when every gait of the batch is certainly a plain chain (no ramp cells, and
+    no contact with a viscous part but no dry one, so nothing is folded into the affine part even
+    after ties merge), else True: the general path and the ramps' table filling are compiled only
+    for a batch that may need them."""
 
     period: np.ndarray
     mass: np.ndarray
@@ -51,6 +64,8 @@ class Raw(NamedTuple):
     ramp_mu_minus: np.ndarray
     h: np.ndarray
     kink: np.ndarray
+    stribeck: bool | None
+    general: bool | None
 
 
 class Summary(NamedTuple):
@@ -70,7 +85,9 @@ class Gait(NamedTuple):
 
     Attributes:
         table: packed rows, one per step (see ``TABLE``), shape (N, C).
-        has_stribeck: whether any contact has a Stribeck part (the integration's compile-time branch).
+        has_stribeck: whether any contact has a Stribeck part; None where the batch has no Stribeck
+            table at all (``Raw.stribeck``): the Stribeck path is then not even compiled.
+        general: ``Raw.general`` (None: the gait is a plain chain; the general path is not compiled).
         stribeck_scale: each contact's Stribeck scale over M, m/s^2, shape (N, P).
         knot_slip: each contact's Stribeck table knots (slips), m/s, shape (P, L).
         knot_psi: the table's values psi at the knots (dimensionless), shape (P, L).
@@ -78,22 +95,26 @@ class Gait(NamedTuple):
     """
 
     table: np.ndarray
-    has_stribeck: bool
+    has_stribeck: bool | None
     stribeck_scale: np.ndarray
     knot_slip: np.ndarray
     knot_psi: np.ndarray
     n_knots: np.ndarray
+    general: bool | None
 
 
 class Tables(NamedTuple):
-    """``Gait`` of every gait of a batch, each field with a leading axis G (``build_tables``)."""
+    """``Gait`` of every gait of a batch, each field with a leading axis G (``build_tables``);
+    ``has_stribeck`` is None for a batch without Stribeck tables (see ``Raw.stribeck``); ``general``
+    is the batch's ``Raw.general``, not per gait."""
 
     table: np.ndarray
-    has_stribeck: np.ndarray
+    has_stribeck: np.ndarray | None
     stribeck_scale: np.ndarray
     knot_slip: np.ndarray
     knot_psi: np.ndarray
     n_knots: np.ndarray
+    general: bool | None
 
 
 class Step(NamedTuple):
@@ -665,9 +686,10 @@ def _fill_contacts(g, raw, table, stribeck_scale, sums):
 
 
 @njit(cache=True, error_model="numpy")
-def _fill_globals(g, raw, table, sums):
+def _fill_globals(g, raw, table, sums, general):
     """Complete gait g's table rows after ``_fill_contacts``: ties merged, the event list, ramps and
-    the global columns (see ``TABLE``). Returns whether the gait is a plain chain (``_PLAIN``)."""
+    the global columns (see ``TABLE``). Returns whether the gait is a plain chain (``_PLAIN``).
+    ``general``: ``Raw.general``; None compiles it without the ramps."""
     N, P = raw.w.shape[1], raw.w.shape[2]
     R = raw.ramp_wa.shape[2]
     inv = 1.0 / raw.mass[g]
@@ -682,7 +704,7 @@ def _fill_globals(g, raw, table, sums):
         _list_events(table, step)
         for r in range(R):
             gmax += raw.ramp_mu_plus[g, k, r] + raw.ramp_mu_minus[g, k, r]
-        if R > 0:
+        if general is not None and R > 0:
             a_s, a_c = _ramp_ends(
                 raw.ramp_wa[g, k], raw.ramp_wb[g, k], raw.ramp_mu_plus[g, k], raw.ramp_mu_minus[g, k], inv, scratch
             )
@@ -710,7 +732,7 @@ def fill_tables(g, raw, table, stribeck_scale):
     R = raw.ramp_wa.shape[2]
     sums = np.empty((N, 4))
     stribeck = _fill_contacts(g, raw, table, stribeck_scale, sums)
-    plain = _fill_globals(g, raw, table, sums)
+    plain = _fill_globals(g, raw, table, sums, raw.general)
     for k in range(N):  # a gait-level flag, decided once here rather than in every evaluation
         table[k, _col(P, R, _PLAIN)] = 1.0 if plain else 0.0
     return stribeck
@@ -726,7 +748,36 @@ def build_tables(raw):
     stribeck = np.empty(G, dtype=np.bool_)
     for g in range(G):
         stribeck[g] = fill_tables(g, raw, table[g], scale[g])
-    return Tables(table, stribeck, scale, raw.psi_u, raw.psi_v, raw.psi_n)
+    return Tables(table, _unless_dry(raw.stribeck, stribeck), scale, raw.psi_u, raw.psi_v, raw.psi_n, raw.general)
+
+
+# The batch markers (``Raw.stribeck``, ``Raw.general``) are read through overloads chosen by type: numba
+# drops an ``arg is None`` branch when the argument is None, but keeps it otherwise, which would make a
+# helper's result Optional and every later use of it a run-time check (measured: Stribeck 15% slower).
+
+
+def _unless_dry(marker, value):
+    """``value``, or None where ``marker`` (``Raw.stribeck``) is None."""
+    return None if marker is None else value
+
+
+@overload(_unless_dry)
+def _unless_dry_typed(marker, value):
+    if isinstance(marker, types.NoneType):
+        return lambda marker, value: None
+    return lambda marker, value: value
+
+
+def _flag_of(flags, g):
+    """Gait g's entry of ``Tables.has_stribeck``, or None where the batch has no Stribeck table."""
+    return None if flags is None else flags[g]
+
+
+@overload(_flag_of)
+def _flag_of_typed(flags, g):
+    if isinstance(flags, types.NoneType):
+        return lambda flags, g: None
+    return lambda flags, g: flags[g]
 
 
 @njit(cache=True, inline="always")
@@ -734,11 +785,12 @@ def gait_of(tables, g):
     """Gait g of a batch's ``Tables``."""
     return Gait(
         tables.table[g],
-        tables.has_stribeck[g],
+        _flag_of(tables.has_stribeck, g),
         tables.stribeck_scale[g],
         tables.knot_slip[g],
         tables.knot_psi[g],
         tables.n_knots[g],
+        tables.general,
     )
 
 
@@ -1347,14 +1399,35 @@ MODE_RECORD = 1  # keep every step's (v end, displacement, dv1/dv) in rec
 MODE_JOIN = 2  # record, and stop once the state equals the recorded one at a step end
 
 
-@njit(cache=True, inline="always")
-def _max_events(gait, P, R):
+@njit(cache=True)
+def _max_events(P, R, S, stribeck):
     """Events a step may meet: each breakpoint a few times, and a Stribeck slip may sweep its whole table."""
     n = 4 * (P + 2 * R) + 8
-    if gait.has_stribeck:
+    if S is not None and stribeck:
         for i in range(P):
-            n += 4 * gait.n_knots[i]
+            n += 4 * S.n_knots[i]
     return n
+
+
+def _stribeck_state(stribeck, gait, P):
+    """The ``Stribeck`` data of ``gait`` with fresh positions in its tables, or None for a gait of a
+    batch without Stribeck tables (``stribeck``: ``Gait.has_stribeck``; None then). Compiled only."""
+    raise NotImplementedError("_stribeck_state is compiled code (numba overload)")
+
+
+@overload(_stribeck_state)
+def _stribeck_state_typed(stribeck, gait, P):
+    if isinstance(stribeck, types.NoneType):
+        return lambda stribeck, gait, P: None
+
+    def state(stribeck, gait, P):
+        # where each Stribeck slip is in its table, rewritten by every evaluation of G; a gait without a
+        # Stribeck part in a batch with some runs the dry path and allocates nothing
+        cell = np.zeros(P, dtype=np.int64) if stribeck else gait.n_knots
+        knot = np.full(P, -1, dtype=np.int64) if stribeck else gait.n_knots
+        return Stribeck(gait.stribeck_scale, gait.knot_slip, gait.knot_psi, gait.n_knots, cell, knot)
+
+    return state
 
 
 @njit(cache=True, error_model="numpy")
@@ -1369,16 +1442,19 @@ def _run(v, periods, gait, rec, mode):
     finite time an evaluation costs a few steps instead of a period. The record then
     describes this motion.
     """
+    P = gait.stribeck_scale.shape[1]
+    return _periods(v, periods, gait, rec, mode, _stribeck_state(gait.has_stribeck, gait, P), gait.general)
+
+
+@njit(cache=True, error_model="numpy")
+def _periods(v, periods, gait, rec, mode, S, general):
+    """``_run`` with the gait's ``Stribeck`` data S (None: the Stribeck path is not compiled) and
+    ``Gait.general`` (None: nor is the general one). Numba drops a branch on ``arg is None`` before
+    typing, so these arguments, not the gait's fields, decide what is compiled."""
     table = gait.table
     n, P = gait.stribeck_scale.shape
     R = (table.shape[1] - _GLOBAL - 2 - (_CW + 1) * P) // 6
-    max_events = _max_events(gait, P, R)
-    stribeck = gait.has_stribeck
-    # where each Stribeck slip is in its table, rewritten by every evaluation of G; the dry path is
-    # compiled without any of it (None: a compile-time branch) and allocates nothing
-    cell = np.zeros(P, dtype=np.int64) if stribeck else gait.n_knots
-    knot = np.full(P, -1, dtype=np.int64) if stribeck else gait.n_knots
-    S = Stribeck(gait.stribeck_scale, gait.knot_slip, gait.knot_psi, gait.n_knots, cell, knot)
+    max_events = _max_events(P, R, S, gait.has_stribeck)
     plain = table[0, _col(P, R, _PLAIN)] != 0.0  # a plain chain runs the lean compiled path
     x = 0.0
     d = 1.0
@@ -1386,9 +1462,9 @@ def _run(v, periods, gait, rec, mode):
         for k in range(n):
             kp = k - 1 if k > 0 else n - 1
             c = _stuck_contact(v, kp, table, P)
-            if stribeck:
+            if S is not None and gait.has_stribeck:
                 v, dx, dk, status = _step(v, k, kp, table, P, R, c, S, max_events, 1)
-            elif plain:
+            elif general is None or plain:
                 v, dx, dk, status = _step(v, k, kp, table, P, R, c, None, max_events, None)
             else:
                 v, dx, dk, status = _step(v, k, kp, table, P, R, c, None, max_events, 1)
@@ -1645,7 +1721,8 @@ def _attractor_block(first, last, searches, raw, out):
     scale = np.empty((N, P))
     rec = np.empty((3, N))
     for g in range(first, last):
-        gait = Gait(table, fill_tables(g, raw, table, scale), scale, raw.psi_u[g], raw.psi_v[g], raw.psi_n[g])
+        stribeck = _unless_dry(raw.stribeck, fill_tables(g, raw, table, scale))
+        gait = Gait(table, stribeck, scale, raw.psi_u[g], raw.psi_v[g], raw.psi_n[g], raw.general)
         search = Search(searches.v_tol[g], searches.g_tol[g], searches.width_tol[g], searches.max_periods)
         a = monotone_attractor(searches.v_start[g], searches.v_lo[g], searches.v_hi[g], search, gait, rec)
         out.alpha[g], out.beta[g], out.dx_alpha[g], out.dx_beta[g] = a.alpha, a.beta, a.dx_alpha, a.dx_beta
@@ -1695,24 +1772,27 @@ def _psi_sup(sign, far, uu, vv, n):
 
 
 @njit(cache=True, error_model="numpy")
-def _bound(sign, hs, M, W, B, mu, c, rmu, ps, psu, psv, psn):
+def _bound(sign, hs, M, W, B, mu, c, rmu, ps, psi):
     """Bound v_+ (sign=+1) or -v_- (sign=-1) of one gait from cond:Dcoer; and the far mean force (N).
 
     For v >= R every contact slides forward and the friction beats the load over a period:
-    ``v_+ = R + ||l_d^+||_1``. Returns (bound, mean force at far velocities / M over a period
-    times T, i.e. ``A_far``); bound is NaN when ``C <= 0`` and ``A_far >= 0`` (no attractor).
+    ``v_+ = R + ||l_d^+||_1``. ``psi``: the gait's Stribeck tables (knots (P, L), values (P, L),
+    counts (P,)), or None in a batch without any. Returns (bound, mean force at far velocities / M
+    over a period times T, i.e. ``A_far``); bound is NaN when ``C <= 0`` and ``A_far >= 0`` (no attractor).
     """
     N, P = mu.shape
     far = np.zeros(P)
     near = np.zeros(P)
     reach = 0.0
-    for i in range(P):
-        n = psn[i]
-        if n > 0:
-            far[i] = _psi_sup(sign, True, psu[i], psv[i], n)
-            near[i] = _psi_sup(sign, False, psu[i], psv[i], n)
-            for x in (abs(psu[i, 0]), abs(psu[i, n - 1])):
-                reach = x if x > reach else reach
+    if psi is not None:
+        psu, psv, psn = psi
+        for i in range(P):
+            n = psn[i]
+            if n > 0:
+                far[i] = _psi_sup(sign, True, psu[i], psv[i], n)
+                near[i] = _psi_sup(sign, False, psu[i], psv[i], n)
+                for x in (abs(psu[i, 0]), abs(psu[i, n - 1])):
+                    reach = x if x > reach else reach
     # per-step sums once; the bound itself then loops over steps only
     base = np.empty(N)
     c_k = np.empty(N)
@@ -1779,8 +1859,9 @@ def summarize(raw):
             if psn[g, i] > 0:
                 for k in range(N):
                     stribeck = stribeck or ps[g, k, i] != 0.0
-        up, fp = _bound(1, hs[g], M[g], peak, B[g], mup[g], cp[g], rmp[g], ps[g], psu[g], psv[g], psn[g])
-        down, fm = _bound(-1, hs[g], M[g], peak, B[g], mum[g], cm[g], rmm[g], ps[g], psu[g], psv[g], psn[g])
+        psi = _unless_dry(raw.stribeck, (psu[g], psv[g], psn[g]))
+        up, fp = _bound(1, hs[g], M[g], peak, B[g], mup[g], cp[g], rmp[g], ps[g], psi)
+        down, fm = _bound(-1, hs[g], M[g], peak, B[g], mum[g], cm[g], rmm[g], ps[g], psi)
         hi[g] = up
         lo[g] = -down
         force[g, 0] = fp * M[g] / T[g]
@@ -1788,3 +1869,6 @@ def summarize(raw):
         scale[g] = peak
         mono[g] = not stribeck
     return lo, hi, force, scale, mono
+
+
+prune_stale_indexes(summarize)  # before any kernel is loaded from the cache (see ``_numba_cache``)

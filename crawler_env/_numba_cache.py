@@ -1,11 +1,17 @@
 """Where numba keeps the compiled kernels (``cache=True``): beside the sources, else numba's user
 cache. A read-only install with no writable home has neither, and numba then refuses to define the
 kernels ("cannot cache function ...: no locator available") at import; this module gives such an
-install a temporary cache folder instead, with a warning, before any kernel is defined."""
+install a temporary cache folder instead, with a warning, before any kernel is defined.
+
+Numba unpickles a cache index before it checks that the index belongs to the current source, so an
+index left by another version of the kernels (an upgrade in place, or an edit that moves a kernel to
+a line another one held) that names a type which no longer exists makes the first call fail with an
+``AttributeError``; ``prune_stale_indexes`` removes such indexes at import."""
 
 from __future__ import annotations
 
 import os
+import pickle
 import tempfile
 import warnings
 from pathlib import Path
@@ -51,3 +57,42 @@ def ensure_cache() -> Path | None:
 
 
 ensure_cache()
+
+
+def _readable_index(path: Path) -> bool:
+    try:
+        with open(path, "rb") as f:
+            pickle.load(f)  # numba's version
+            pickle.loads(f.read())  # (source stamp, overloads): names the kernels' types
+        return True
+    except Exception:  # noqa: BLE001  any index numba itself could not read is one to drop
+        return False
+
+
+def prune_stale_indexes(dispatcher) -> list[Path]:
+    """Remove the cache indexes (and their data files) of ``dispatcher``'s source file that do not
+    unpickle with the current source, so that numba recompiles instead of failing on them.
+
+    Args:
+        dispatcher: any ``njit(cache=True)`` function of the module (its cache folder is the module's).
+
+    Returns:
+        The files removed.
+    """
+    cache = getattr(dispatcher, "_cache", None)
+    folder = getattr(cache, "cache_path", None)
+    if folder is None or not Path(folder).is_dir():
+        return []
+    stem = Path(dispatcher.py_func.__code__.co_filename).stem
+    removed = []
+    for index in Path(folder).glob(f"{stem}.*.nbi"):
+        if _readable_index(index):
+            continue
+        base = index.name[: -len(".nbi")]
+        for path in [index, *Path(folder).glob(f"{base}.*.nbc")]:
+            try:
+                path.unlink()
+                removed.append(path)
+            except OSError:
+                pass
+    return removed

@@ -122,8 +122,13 @@ class SampledCrawler:
         return cls(**arrays)
 
     def raw(self) -> K.Raw:
-        """The arrays the compiled kernels read, by name (``_kernels.Raw``)."""
-        return K.Raw(*(getattr(self, name) for name in K.Raw._fields))
+        """The arrays the compiled kernels read, by name (``_kernels.Raw``), and whether any contact has a
+        Stribeck table (None if not: the kernels then run, and compile, without the Stribeck path)."""
+        stribeck = True if np.any(self.psi_n > 0) else None
+        folded = (self.mu_plus + self.mu_minus <= 0.0) & ((self.c_plus != 0.0) | (self.c_minus != 0.0))
+        general = True if self.ramp_wa.shape[2] > 0 or np.any(folded) else None
+        arrays = {name: getattr(self, name) for name in K.Raw._fields if name not in ("stribeck", "general")}
+        return K.Raw(**arrays, stribeck=stribeck, general=general)
 
     @property
     def t(self) -> np.ndarray:
@@ -142,7 +147,9 @@ class SampledCrawler:
 
     def gait(self, g: int) -> K.Gait:
         """The integration's data of gait g alone (``_kernels.Gait``)."""
-        return K.Gait(*(field[g] for field in self.tables))  # Tables holds Gait's fields with a batch axis
+        # Tables holds Gait's fields with a batch axis, but for the batch's markers (``Raw``'s None)
+        fields = self.tables._asdict()
+        return K.Gait(**{n: f if f is None or n == "general" else f[g] for n, f in fields.items()})
 
     def select(self, index: np.ndarray | Sequence[int]) -> SampledCrawler:
         """The gaits at ``index`` as a new batch (every array indexed on its batch axis)."""

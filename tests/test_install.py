@@ -1,8 +1,10 @@
-"""A read-only install with no writable home imports (numba's cache moves to a temporary folder)."""
+"""A read-only install with no writable home imports (numba's cache moves to a temporary folder), and a
+cache index left by another version of the kernels is dropped instead of failing the first call."""
 
 from __future__ import annotations
 
 import os
+import pickle
 import shutil
 import subprocess
 import sys
@@ -49,3 +51,23 @@ def test_read_only_install_without_writable_home_imports_with_a_temporary_cache(
     assert out.returncode == 0, out.stderr
     assert out.stdout.split()[1] == "''"
     assert "compiled kernels are cached in" not in out.stderr
+
+
+def test_a_cache_index_naming_a_type_the_kernels_no_longer_have_is_dropped(tmp_path):
+    # numba unpickles an index before checking its source stamp: an index of an older version that
+    # names a removed type (here a made-up ``Flow``) used to fail the first call with AttributeError
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "cache"))
+    code = "from crawler_env import _kernels as K; print(K.table_width(3, 2)); print(K.table_width._cache.cache_path)"
+    out = _python(code, env, tmp_path)
+    assert out.returncode == 0, out.stderr
+    width, folder = out.stdout.split()
+    (index,) = Path(folder).glob("_kernels.table_width-*.nbi")
+    import numba
+
+    index.write_bytes(pickle.dumps(numba.__version__) + b"ccrawler_env._kernels\nFlow\n.")
+    stale_data = index.with_name(index.name[: -len(".nbi")] + ".1.nbc")
+    stale_data.write_bytes(b"stale")
+    out = _python(code, env, tmp_path)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.split() == [width, folder]
+    assert stale_data.read_bytes() != b"stale"  # dropped with its index, then written anew

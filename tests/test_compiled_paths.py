@@ -1,0 +1,91 @@
+"""The kernels compile only the paths a batch can take (``Raw.stribeck``, ``Raw.general``): a dry chain
+never waits for the Stribeck or the general path to compile, and the markers never send a gait down a
+path too lean for it."""
+
+import os
+import subprocess
+import sys
+
+import numpy as np
+from hypothesis import given
+from hypothesis import strategies as st
+
+from crawler_env import _kernels as K
+from crawler_env.sampled import build_sampled
+
+KINDS = ("dry", "dry_viscous", "viscous", "anisotropic_viscous", "frictionless")
+
+
+def _coefficients(kind: str, rng: np.random.Generator, shape: tuple) -> tuple:
+    mu_p, mu_m = rng.uniform(0.1, 1.0, shape), rng.uniform(0.1, 1.0, shape)
+    c = rng.uniform(0.1, 2.0, shape)
+    zero = np.zeros(shape)
+    return {
+        "dry": (mu_p, mu_m, zero, zero),
+        "dry_viscous": (mu_p, mu_m, c, c),
+        "viscous": (zero, zero, c, c),
+        "anisotropic_viscous": (zero, zero, c, 2.0 * c),
+        "frictionless": (zero, zero, zero, zero),
+    }[kind]
+
+
+def _batch(seed: int, n_contacts: int, kinds: list, tied: bool):
+    """Two gaits of n_contacts contacts, each contact's law on each step drawn from ``kinds``; with
+    ``tied``, the last two contacts move as one (their friction merges on every step)."""
+    rng = np.random.default_rng(seed)
+    G, N, P = 2, 10, n_contacts
+    t = np.linspace(0.0, 1.0, N + 1)
+    phase = rng.uniform(0, 2 * np.pi, (G, 1, P))
+    z = 0.01 * np.sin(2 * np.pi * t[None, :, None] + phase) + np.linspace(-0.03, 0.03, P)
+    if tied:
+        z[:, :, -1] = z[:, :, -2]
+    z -= z.mean(axis=2, keepdims=True)
+    law = rng.integers(0, len(kinds), (G, N, P))
+    arrays = [np.zeros((G, N, P)) for _ in range(4)]
+    for j, kind in enumerate(kinds):
+        for a, value in zip(arrays, _coefficients(kind, rng, (G, N, P))):
+            a[law == j] = value[law == j]
+    load = rng.uniform(-0.2, 0.2, (G, N))
+    return build_sampled(np.full(G, 1.0), np.full(G, 0.3), load, z, *arrays)
+
+
+@given(
+    seed=st.integers(0, 2**32 - 1),
+    n_contacts=st.integers(2, 4),
+    kinds=st.lists(st.sampled_from(KINDS), min_size=1, max_size=3, unique=True),
+    tied=st.booleans(),
+)
+def test_a_batch_marked_plain_is_plain_and_the_markers_do_not_change_results(seed, n_contacts, kinds, tied):
+    sampled = _batch(seed, n_contacts, kinds, tied)
+    raw = sampled.raw()
+    assert raw.stribeck is None  # no Stribeck table here
+    tables = K.build_tables(raw)
+    P, R = n_contacts, 0
+    plain_rows = tables.table[:, :, K._col(P, R, K._PLAIN)] != 0.0
+    if raw.general is None:
+        assert plain_rows.all(), "a batch marked plain has a gait that needs the general path"
+    assert (raw.general is None) == (set(kinds) <= {"dry", "dry_viscous", "frictionless"})
+    # the markers only decide what is compiled: the full-featured build gives the same bits
+    full = K.build_tables(raw._replace(general=True, stribeck=True))
+    gait = np.repeat(np.arange(2), 5)
+    v0 = np.tile(np.linspace(-0.3, 0.3, 5), 2)
+    lean = K.period_map_batch(gait, v0, tables)
+    rich = K.period_map_batch(gait, v0, full)
+    for a, b in zip(lean, rich):
+        np.testing.assert_array_equal(a, b)
+
+
+def test_a_dry_chain_compiles_neither_the_stribeck_nor_the_general_path(tmp_path):
+    # an empty cache: a kernel loaded from the cache brings its callees' code without compiling them,
+    # so only a fresh compile shows which paths a dry chain's integration needs
+    code = """
+import numpy as np
+from crawler_env import _kernels as K, examples as ex
+tables = ex.default_crawler().sample(32).tables
+K.period_map_batch(np.zeros(3, dtype=np.int64), np.array([-0.1, 0.0, 0.1]), tables)
+print(len(K._step.signatures), len(K._psi_terms.signatures), len(K._ramp_ends.signatures))
+"""
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "cache"))
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600, env=env)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.split() == ["1", "0", "0"]  # one _step: the plain chain's
