@@ -124,11 +124,19 @@ class SampledCrawler:
     def raw(self) -> K.Raw:
         """The arrays the compiled kernels read, by name (``_kernels.Raw``), and whether any contact has a
         Stribeck table (None if not: the kernels then run, and compile, without the Stribeck path)."""
-        stribeck = True if np.any(self.psi_n > 0) else None
-        folded = (self.mu_plus + self.mu_minus <= 0.0) & ((self.c_plus != 0.0) | (self.c_minus != 0.0))
-        general = True if self.ramp_wa.shape[2] > 0 or np.any(folded) else None
+        stribeck, general = self._paths
         arrays = {name: getattr(self, name) for name in K.Raw._fields if name not in ("stribeck", "general")}
         return K.Raw(**arrays, stribeck=stribeck, general=general)
+
+    @cached_property
+    def _paths(self) -> tuple[bool | None, bool | None]:
+        """``Raw.stribeck`` and ``Raw.general``: whether the batch may need the Stribeck path (a
+        contact with a table) and the general one (ramp cells, or a contact with a viscous part but no
+        dry one, which the table folds into its affine part); None where not."""
+        stribeck = True if np.any(self.psi_n > 0) else None
+        viscous = self.c_plus.any() or self.c_minus.any()  # a dry batch stops here (the full test costs 5x)
+        folded = viscous and np.any((self.mu_plus + self.mu_minus <= 0.0) & ((self.c_plus != 0.0) | (self.c_minus != 0.0)))
+        return stribeck, True if self.ramp_wa.shape[2] > 0 or folded else None
 
     @property
     def t(self) -> np.ndarray:

@@ -1,0 +1,121 @@
+"""The kernels of another revision against these, in one process, on the same batches.
+
+Loads ``git show REV:crawler_env/_kernels.py`` as a second module, points the Python layer
+(``sampled``, ``limit_cycle``, ``solver``) at one set of kernels or the other, and alternates calls
+of ``ce.limit_cycles`` (one thread). Prints the median and quartiles of the per-pair CPU-time ratios
+new / old and checks that every call gives the same average velocities bit for bit. On a VM whose
+speed drifts by 30% within minutes, pairs measured seconds apart are the comparison that holds.
+
+    python benchmarks/ab_kernels.py [--old HEAD~1] [--pairs 15] [--work dry2000,strib40,body64]
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import importlib.util
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+os.environ.setdefault("NUMBA_NUM_THREADS", "1")
+
+import numpy as np
+
+import crawler_env as ce
+from crawler_env import _kernels as new_kernels
+from crawler_env.body_gaits import BodyGaitSpace
+from crawler_env.gaits import DiscreteGaitSpace
+from crawler_env.sampled import SampledCrawler, stack_sampled
+
+ROOT = Path(__file__).resolve().parent.parent
+LAYERS = [importlib.import_module(f"crawler_env.{name}") for name in ("sampled", "limit_cycle", "solver")]
+NEW_RAW = SampledCrawler.raw
+
+
+def load_old(rev: str):
+    """The kernels module of revision ``rev``, as ``crawler_env._kernels_old`` (its numba cache is its own file's)."""
+    show = ["git", "show", f"{rev}:crawler_env/_kernels.py"]
+    source = subprocess.run(show, cwd=ROOT, capture_output=True, text=True, check=True)
+    folder = Path(tempfile.gettempdir()) / "crawler_env_ab"
+    folder.mkdir(exist_ok=True)
+    path = folder / "_kernels_old.py"
+    if not path.exists() or path.read_text() != source.stdout:
+        path.write_text(source.stdout)
+    spec = importlib.util.spec_from_file_location("crawler_env._kernels_old", path)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module
+    spec.loader.exec_module(module)
+    return module
+
+
+def use(kernels, batches) -> None:
+    """Point the Python layer at ``kernels`` (and drop the batches' cached tables and summaries)."""
+    for layer in LAYERS:
+        layer.K = kernels
+    if kernels is new_kernels:
+        SampledCrawler.raw = NEW_RAW
+    else:
+        markers = dict(zip(("stribeck", "general"), range(2)))
+
+        def raw(self):
+            return kernels.Raw(*(self._paths[markers[n]] if n in markers else getattr(self, n) for n in kernels.Raw._fields))
+
+        SampledCrawler.raw = raw
+    for s in batches:
+        s.__dict__.pop("_summary", None)
+        s.__dict__.pop("tables", None)
+
+
+def workloads(names: list[str]) -> dict[str, SampledCrawler]:
+    rng = np.random.default_rng(0)
+    space = DiscreteGaitSpace()
+    law = [ce.stribeck(0.5, 0.3, 0.02, c=0.01)] * 3
+
+    def stribeck_chain():
+        links = [ce.Fourier(0.5, 0.03, sin=(rng.uniform(0.004, 0.01),), cos=(rng.uniform(-0.005, 0.005),)) for _ in range(2)]
+        return ce.DiscreteCrawler(masses=(1, 1, 1), friction=law, period=0.5, links=links)
+
+    bodies = BodyGaitSpace(cells=24)
+    make = {
+        "dry2000": lambda: space.sample(rng.uniform(-1, 1, (2000, space.dim)), None, 512),
+        "strib40": lambda: stack_sampled([stribeck_chain().sample(256) for _ in range(40)]),
+        "body64": lambda: bodies.sample(rng.uniform(-1, 1, (64, bodies.dim))),
+    }
+    return {name: make[name]() for name in names}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--old", default="HEAD~1", help="the git revision to compare with")
+    parser.add_argument("--pairs", type=int, default=15)
+    parser.add_argument("--work", default="dry2000,strib40,body64")
+    args = parser.parse_args()
+    old = load_old(args.old)
+    batches = workloads(args.work.split(","))
+    for name, batch in batches.items():
+        for kernels in (new_kernels, old):  # compile (or load) both first
+            use(kernels, batches.values())
+            ce.limit_cycles(batch, strict=False)
+        ratios = []
+        for i in range(args.pairs):
+            seconds, velocity = {}, {}
+            for kernels in (new_kernels, old) if i % 2 == 0 else (old, new_kernels):
+                use(kernels, batches.values())
+                t = time.process_time()
+                velocity[kernels] = ce.limit_cycles(batch, strict=False).average_velocity
+                seconds[kernels] = time.process_time() - t
+            if not np.array_equal(velocity[new_kernels], velocity[old], equal_nan=True):
+                raise SystemExit(f"{name}: the kernels of {args.old} give other velocities")
+            ratios.append(seconds[new_kernels] / seconds[old])
+        q1, median, q3 = np.percentile(ratios, [25, 50, 75])
+        spread = f"quartiles {q1:.3f}-{q3:.3f}, {args.pairs} pairs"
+        print(f"{name}: CPU time this tree / {args.old}: median {median:.3f} ({spread}); identical results")
+    use(new_kernels, batches.values())
+
+
+if __name__ == "__main__":
+    main()
