@@ -748,7 +748,7 @@ def build_tables(raw):
     stribeck = np.empty(G, dtype=np.bool_)
     for g in range(G):
         stribeck[g] = fill_tables(g, raw, table[g], scale[g])
-    return Tables(table, _unless_dry(raw.stribeck, stribeck), scale, raw.psi_u, raw.psi_v, raw.psi_n, raw.general)
+    return Tables(table, _if_stribeck(raw.stribeck, stribeck), scale, raw.psi_u, raw.psi_v, raw.psi_n, raw.general)
 
 
 # The batch markers (``Raw.stribeck``, ``Raw.general``) are read through overloads chosen by type: numba
@@ -756,13 +756,13 @@ def build_tables(raw):
 # helper's result Optional and every later use of it a run-time check (measured: Stribeck 15% slower).
 
 
-def _unless_dry(marker, value):
-    """``value``, or None where ``marker`` (``Raw.stribeck``) is None."""
+def _if_stribeck(marker, value):
+    """``value`` where the batch has Stribeck tables, None where it has none (``marker``: ``Raw.stribeck``)."""
     return None if marker is None else value
 
 
-@overload(_unless_dry)
-def _unless_dry_typed(marker, value):
+@overload(_if_stribeck)
+def _if_stribeck_typed(marker, value):
     if isinstance(marker, types.NoneType):
         return lambda marker, value: None
     return lambda marker, value: value
@@ -1721,7 +1721,7 @@ def _attractor_block(first, last, searches, raw, out):
     scale = np.empty((N, P))
     rec = np.empty((3, N))
     for g in range(first, last):
-        stribeck = _unless_dry(raw.stribeck, fill_tables(g, raw, table, scale))
+        stribeck = _if_stribeck(raw.stribeck, fill_tables(g, raw, table, scale))
         gait = Gait(table, stribeck, scale, raw.psi_u[g], raw.psi_v[g], raw.psi_n[g], raw.general)
         search = Search(searches.v_tol[g], searches.g_tol[g], searches.width_tol[g], searches.max_periods)
         a = monotone_attractor(searches.v_start[g], searches.v_lo[g], searches.v_hi[g], search, gait, rec)
@@ -1859,7 +1859,7 @@ def summarize(raw):
             if psn[g, i] > 0:
                 for k in range(N):
                     stribeck = stribeck or ps[g, k, i] != 0.0
-        psi = _unless_dry(raw.stribeck, (psu[g], psv[g], psn[g]))
+        psi = _if_stribeck(raw.stribeck, (psu[g], psv[g], psn[g]))
         up, fp = _bound(1, hs[g], M[g], peak, B[g], mup[g], cp[g], rmp[g], ps[g], psi)
         down, fm = _bound(-1, hs[g], M[g], peak, B[g], mum[g], cm[g], rmm[g], ps[g], psi)
         hi[g] = up

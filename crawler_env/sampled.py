@@ -122,8 +122,9 @@ class SampledCrawler:
         return cls(**arrays)
 
     def raw(self) -> K.Raw:
-        """The arrays the compiled kernels read, by name (``_kernels.Raw``), and whether any contact has a
-        Stribeck table (None if not: the kernels then run, and compile, without the Stribeck path)."""
+        """The arrays the compiled kernels read, by name (``_kernels.Raw``), with the batch's path markers
+        (``_paths``: None where the batch cannot need the Stribeck or the general path, which the
+        kernels then neither run nor compile)."""
         stribeck, general = self._paths
         arrays = {name: getattr(self, name) for name in K.Raw._fields if name not in ("stribeck", "general")}
         return K.Raw(**arrays, stribeck=stribeck, general=general)
