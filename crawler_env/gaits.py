@@ -22,6 +22,7 @@ always invertible). Triangle waves are included: with ``grip_min = 0`` this repr
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -36,6 +37,30 @@ from .schedules import Affine, Fourier, PiecewiseLinear
 __all__ = ["Context", "DiscreteGaitSpace", "DecodedGait"]
 
 _PEAK_POINTS = 512
+
+
+@functools.lru_cache(maxsize=64)
+def _grid(period: float, grid: str, n_steps: int) -> np.ndarray:
+    """Times of one period, s, read-only: ``"nodes"`` the n_steps + 1 step ends, ``"midpoints"`` the
+    step midpoints, ``"peak"`` the ``_PEAK_POINTS`` times a series' peak is taken at."""
+    if grid == "peak":
+        t = np.linspace(0.0, period, _PEAK_POINTS, endpoint=False)
+    else:
+        t = np.linspace(0.0, period, n_steps + 1)
+        t = 0.5 * (t[1:] + t[:-1]) if grid == "midpoints" else t
+    t.flags.writeable = False
+    return t
+
+
+@functools.lru_cache(maxsize=64)
+def _fourier_basis(period: float, harmonics: int, with_mean: bool, grid: str, n_steps: int) -> np.ndarray:
+    """``[1,] cos(2 pi k t / T), sin(2 pi k t / T)``, k = 1 ... H, on ``_grid(period, grid, n_steps)``:
+    shape (n, D), read-only. Built once per grid: every decode of a batch or a single env step reuses it."""
+    t = _grid(period, grid, n_steps)
+    ph = 2 * np.pi * np.outer(t, np.arange(1, harmonics + 1)) / period
+    basis = np.concatenate([np.ones((t.size, 1))] * with_mean + [np.cos(ph), np.sin(ph)], axis=1)
+    basis.flags.writeable = False
+    return basis
 
 
 @njit(cache=True)
@@ -204,8 +229,9 @@ class DiscreteGaitSpace:
         """Validate a batch of actions, shape (B, d) or (d,); NaN or infinite entries raise; clipped."""
         return check.actions(actions, self.dim)
 
-    def _signals(self, coeffs: np.ndarray, t: np.ndarray, with_mean: bool) -> np.ndarray:
-        """Bounded signals |s| <= 1, coeffs (B, C, D) -> (B, len(t), C)."""
+    def _signals(self, coeffs: np.ndarray, grid: str, n_steps: int, with_mean: bool) -> np.ndarray:
+        """Bounded signals |s| <= 1 on ``_grid(period, grid, n_steps)``, coeffs (B, C, D) -> (B, n, C)."""
+        t = _grid(self.period, grid, n_steps)
         if self.waveform == "piecewise_linear":
             tk = np.linspace(0.0, self.period, self.knots + 1)
             vals = np.concatenate([coeffs, coeffs[..., :1]], axis=-1)
@@ -215,12 +241,8 @@ class DiscreteGaitSpace:
             return np.moveaxis(vals[..., j] * (1 - frac) + vals[..., j + 1] * frac, -1, 1)
 
         H = (coeffs.shape[2] - (1 if with_mean else 0)) // 2
-
-        def basis(tt):  # (len(tt), D): [1,] cos(2 pi k t / T), sin(2 pi k t / T), k = 1..H
-            ph = 2 * np.pi * np.outer(tt, np.arange(1, H + 1)) / self.period
-            return np.concatenate([np.ones((tt.size, 1))] * with_mean + [np.cos(ph), np.sin(ph)], axis=1)
-
-        return _bounded_series(coeffs, basis(np.linspace(0.0, self.period, _PEAK_POINTS, endpoint=False)), basis(t))
+        peak = _fourier_basis(self.period, H, with_mean, "peak", 0)
+        return _bounded_series(coeffs, peak, _fourier_basis(self.period, H, with_mean, grid, n_steps))
 
     def _split(self, a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         n_l = self.n_links * self.link_dim
@@ -230,11 +252,9 @@ class DiscreteGaitSpace:
         """Link lengths and grips of each action on the solver grid."""
         a = self.check_actions(actions)
         lc, gc = self._split(a)
-        t = np.linspace(0.0, self.period, n_steps + 1)
-        tm = 0.5 * (t[1:] + t[:-1])
-        links = self.rest_length + self.stroke * self._signals(lc, t, with_mean=False)
-        grips = self.grip_min + (1 - self.grip_min) * 0.5 * (1 + self._signals(gc, tm, with_mean=True))
-        return DecodedGait(t, links, grips)
+        links = self.rest_length + self.stroke * self._signals(lc, "nodes", n_steps, with_mean=False)
+        grips = self.grip_min + (1 - self.grip_min) * 0.5 * (1 + self._signals(gc, "midpoints", n_steps, with_mean=True))
+        return DecodedGait(_grid(self.period, "nodes", n_steps).copy(), links, grips)
 
     def encode(self, link_coeffs: np.ndarray, grip_coeffs: np.ndarray) -> np.ndarray:
         """Inverse of ``decode`` where it is the identity: normalised coefficients -> action (d,).
@@ -298,7 +318,7 @@ class DiscreteGaitSpace:
             tk = tuple(np.linspace(0.0, T, self.knots + 1)[:-1])
             return [PiecewiseLinear(T, tk, tuple(c)) for c in coeffs]
         H = (coeffs.shape[1] - (1 if with_mean else 0)) // 2
-        peak_t = np.linspace(0.0, T, _PEAK_POINTS, endpoint=False)
+        peak_t = _grid(T, "peak", 0)
         out = []
         for c in coeffs:
             mean, rest = (c[0], c[1:]) if with_mean else (0.0, c)

@@ -179,3 +179,22 @@ def test_gait_space_parameters_go_through_the_validation_module(kwargs, match):
         DiscreteGaitSpace(**kwargs)
     with pytest.raises((ValueError, TypeError), match=match):
         gym.make("crawler_env/DiscreteGait-v0", **kwargs)
+
+
+@pytest.mark.parametrize("kwargs", [{}, {"harmonics": 3, "grip_harmonics": 2, "period": 0.7}])
+def test_decoding_reuses_its_fourier_bases_without_sharing_them(kwargs):
+    # the bases are built once per (period, harmonics, grid): equal to the direct formula, read-only,
+    # and what a caller gets back (DecodedGait.t) is its own copy
+    space = DiscreteGaitSpace(**kwargs)
+    n = 96
+    t = np.linspace(0.0, space.period, n + 1)
+    ph = 2 * np.pi * np.outer(t, np.arange(1, space.harmonics + 1)) / space.period
+    basis = crawler_env.gaits._fourier_basis(space.period, space.harmonics, False, "nodes", n)
+    np.testing.assert_array_equal(basis, np.concatenate([np.cos(ph), np.sin(ph)], axis=1))
+    assert not basis.flags.writeable
+    actions = np.random.default_rng(5).uniform(-1, 1, (3, space.dim))
+    first = space.decode(actions, n)
+    first.t[:] = -1.0
+    again = space.decode(actions, n)
+    np.testing.assert_array_equal(again.t, t)
+    np.testing.assert_array_equal(again.links, first.links)
