@@ -59,10 +59,9 @@ def use(kernels, batches) -> None:
     if kernels is new_kernels:
         SampledCrawler.raw = NEW_RAW
     else:
-        markers = dict(zip(("stribeck", "general"), range(2)))
 
-        def raw(self):
-            return kernels.Raw(*(self._paths[markers[n]] if n in markers else getattr(self, n) for n in kernels.Raw._fields))
+        def raw(self):  # an older Raw may lack some of the markers
+            return kernels.Raw(*(self._paths[n] if n in self._paths else getattr(self, n) for n in kernels.Raw._fields))
 
         SampledCrawler.raw = raw
     for s in batches:

@@ -125,19 +125,19 @@ class SampledCrawler:
         """The arrays the compiled kernels read, by name (``_kernels.Raw``), with the batch's path markers
         (``_paths``: None where the batch cannot need the Stribeck or the general path, which the
         kernels then neither run nor compile)."""
-        stribeck, general = self._paths
-        arrays = {name: getattr(self, name) for name in K.Raw._fields if name not in ("stribeck", "general")}
-        return K.Raw(**arrays, stribeck=stribeck, general=general)
+        markers = self._paths
+        arrays = {name: getattr(self, name) for name in K.Raw._fields if name not in markers}
+        return K.Raw(**arrays, **markers)
 
     @cached_property
-    def _paths(self) -> tuple[bool | None, bool | None]:
-        """``Raw.stribeck`` and ``Raw.general``: whether the batch may need the Stribeck path (a
+    def _paths(self) -> dict[str, bool | None]:
+        """``Raw.stribeck`` and ``Raw.general`` by name: whether the batch may need the Stribeck path (a
         contact with a table) and the general one (ramp cells, or a contact with a viscous part but no
         dry one, which the table folds into its affine part); None where not."""
         stribeck = True if np.any(self.psi_n > 0) else None
         viscous = self.c_plus.any() or self.c_minus.any()  # a dry batch stops here (the full test costs 5x)
         folded = viscous and np.any((self.mu_plus + self.mu_minus <= 0.0) & ((self.c_plus != 0.0) | (self.c_minus != 0.0)))
-        return stribeck, True if self.ramp_wa.shape[2] > 0 or folded else None
+        return {"stribeck": stribeck, "general": True if self.ramp_wa.shape[2] > 0 or folded else None}
 
     @property
     def t(self) -> np.ndarray:
