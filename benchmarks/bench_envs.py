@@ -1,7 +1,14 @@
-"""Env steps per second of DiscreteGait-v0: single env, native vector env (64), and 64 single
-envs stepped one after another (the baseline), in the same run.
+"""Env steps of DiscreteGait-v0 against the raw batched solve of the same gaits, in the same run.
 
-    python benchmarks/bench_envs.py [--steps 20]
+Three figures, each the best of ``--repeats`` CPU times:
+
+* a single env: ``step`` + ``reset`` (what one gait evaluation costs through Gymnasium), in ms;
+* the native vector env (``--envs`` envs): its cost per gait against the raw batched solve of the
+  same gaits at the same steps (``ce.limit_cycles`` of the sampled batch, sampled beforehand: the
+  issue's 1.3x target), and against 64 single envs stepped one after another;
+* ``GaitTask.evaluate`` of the same gaits (the vector env without Gymnasium).
+
+    python benchmarks/bench_envs.py [--steps 20] [--envs 64] [--repeats 5]
 """
 
 from __future__ import annotations
@@ -12,44 +19,72 @@ import time
 import gymnasium as gym
 import numpy as np
 
-import crawler_env  # noqa: F401  registers the ids
+import crawler_env as ce  # registers the ids
+
+
+def best_cpu(f, repeats: int) -> float:
+    times = []
+    for _ in range(repeats):
+        t = time.process_time()
+        f()
+        times.append(time.process_time() - t)
+    return min(times)
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser()
-    ap.add_argument("--steps", type=int, default=20)
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--steps", type=int, default=20, help="env steps per timing")
+    ap.add_argument("--envs", type=int, default=64)
+    ap.add_argument("--repeats", type=int, default=5)
     args = ap.parse_args()
-    n = 64
+    n = args.envs
     rng = np.random.default_rng(0)
     venv = gym.make_vec("crawler_env/DiscreteGait-v0", num_envs=n)
     venv.reset(seed=0)
-    venv.step(rng.uniform(-1, 1, (n, venv.single_action_space.shape[0])))  # compile
+    dim = venv.single_action_space.shape[0]
+    acts = [rng.uniform(-1, 1, (n, dim)).astype(np.float32) for _ in range(args.steps)]
+    venv.step(acts[0])  # compile
+    task = venv.unwrapped.task
+    sampled = [task.sample(a) for a in acts]
+    env = gym.make("crawler_env/DiscreteGait-v0")
+    env.reset(seed=0)
     envs = [gym.make("crawler_env/DiscreteGait-v0") for _ in range(n)]
     for i, e in enumerate(envs):
         e.reset(seed=i)
-    acts = [rng.uniform(-1, 1, (n, venv.single_action_space.shape[0])) for _ in range(args.steps)]
 
-    t0 = time.perf_counter()
-    for a in acts:
-        for e, ai in zip(envs, a):
-            e.step(ai)
-            e.reset()
-    seq = args.steps * n / (time.perf_counter() - t0)
+    def single():
+        for a in acts:
+            env.step(a[0])
+            env.reset()
 
-    t0 = time.perf_counter()
-    for a in acts:
-        envs[0].step(a[0])
-        envs[0].reset()
-    single = args.steps / (time.perf_counter() - t0)
+    def sequential():
+        for a in acts:
+            for e, ai in zip(envs, a):
+                e.step(ai)
+                e.reset()
 
-    t0 = time.perf_counter()
-    for a in acts:
-        venv.step(a)
-    vec = args.steps * n / (time.perf_counter() - t0)
-    print(f"single env: {single:.0f} steps/s")
-    print(f"64 single envs in sequence (baseline): {seq:.0f} steps/s")
-    print(f"native vector env, 64 envs: {vec:.0f} steps/s = gait evaluations/s")
-    print(f"ratio vector / sequential: {vec / seq:.1f}x (target 20x); {vec:.0f} evaluations/s (target 2000/s per core)")
+    def vector():
+        for a in acts:
+            venv.step(a)
+
+    def evaluate():
+        for a in acts:
+            task.evaluate(a)
+
+    def raw():
+        for s in sampled:
+            ce.limit_cycles(s, task.n_steps, task.tol, from_rest=False, strict=False)
+
+    gaits = args.steps * n
+    t_single = best_cpu(single, args.repeats) / args.steps
+    t_seq = best_cpu(sequential, max(1, args.repeats // 2)) / gaits
+    t_vec, t_eval, t_raw = (best_cpu(f, args.repeats) / gaits for f in (vector, evaluate, raw))
+    print(f"single env step + reset: {t_single * 1e3:.3f} ms (target 0.2 ms)")
+    print(f"{n} single envs in sequence: {t_seq * 1e6:.1f} us per gait")
+    print(f"native vector env, {n} envs: {t_vec * 1e6:.1f} us per gait = {1 / t_vec:.0f} evaluations/s")
+    print(f"GaitTask.evaluate of the same gaits: {t_eval * 1e6:.1f} us per gait")
+    print(f"raw batched solve of the same sampled gaits (ce.limit_cycles): {t_raw * 1e6:.1f} us per gait")
+    print(f"ratio vector env / raw solve: {t_vec / t_raw:.2f}x (target 1.3x); vector / sequential: {t_seq / t_vec:.1f}x faster")
 
 
 if __name__ == "__main__":

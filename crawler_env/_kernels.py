@@ -26,10 +26,11 @@ import math
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit, prange, types
+from numba import njit, types
 from numba.extending import overload
 
 from ._numba_cache import prune_stale_indexes
+from ._threads import run_blocks
 
 
 class Raw(NamedTuple):
@@ -1711,7 +1712,7 @@ def monotone_attractor(v_start, v_lo, v_hi, search, gait, rec):
     return Attractor(alpha, beta, dxa, dxb, da, res, used + ua + ub + 2, sa if sa != STATUS_OK else sb)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy")
 def _attractor_block(first, last, searches, raw, out):
     """``monotone_attractor`` for gaits first ... last - 1 into ``out`` (an ``AttractorBatch``), with one
     scratch buffer: each gait's table is built into it just before it is solved (and fully rewritten
@@ -1729,30 +1730,17 @@ def _attractor_block(first, last, searches, raw, out):
         out.derivative[g], out.residual[g], out.periods[g], out.status[g] = a.derivative, a.residual, a.periods, a.status
 
 
-@njit(cache=True, parallel=True, error_model="numpy")
-def monotone_attractor_batch(searches, raw, blocks):
+def monotone_attractor_batch(searches, raw):
     """``monotone_attractor`` for every gait of ``raw`` (``SampledCrawler.raw()``), on every thread:
     an ``AttractorBatch``. ``searches``: a ``Searches`` (starts, bounds, tolerances per gait).
 
-    The gaits are cut into ``blocks`` contiguous blocks (a few per thread:
-    ``numba.get_num_threads()``, which ``NUMBA_NUM_THREADS`` or ``numba.set_num_threads`` bound),
-    each solved with its own scratch buffer, so the batch needs no memory per gait. A gait's result
-    does not depend on its block: bit-identical for any thread count.
+    The gaits are cut into contiguous blocks, four per thread (``_threads.run_blocks``), each solved
+    with its own scratch buffer, so the batch needs no memory per gait. A gait's result does not
+    depend on its block: bit-identical for any thread count.
     """
     G = raw.period.shape[0]
-    out = AttractorBatch(
-        np.empty(G),
-        np.empty(G),
-        np.empty(G),
-        np.empty(G),
-        np.empty(G),
-        np.empty(G),
-        np.empty(G, dtype=np.int64),
-        np.empty(G, dtype=np.int64),
-    )
-    blocks = max(1, min(G, blocks))
-    for j in prange(blocks):
-        _attractor_block(j * G // blocks, (j + 1) * G // blocks, searches, raw, out)
+    out = AttractorBatch(*(np.empty(G) for _ in range(6)), np.empty(G, dtype=np.int64), np.empty(G, dtype=np.int64))
+    run_blocks(_attractor_block, G, (searches, raw, out), per_thread=4)
     return out
 
 
@@ -1837,22 +1825,15 @@ def _bound(sign, hs, M, W, B, mu, c, rmu, ps, psi):
     return W + r + ell, A_far
 
 
-@njit(cache=True, error_model="numpy")
-def summarize(raw):
-    """Per gait: dissipation bounds (v_-, v_+; NaN where that side has none), the far mean forces (N, forward
-    and backward) behind them, the velocity scale ``max |w|`` (floored at 1e-3 m/s), and whether the
-    friction is monotone."""
-    T, M, B, w = raw.period, raw.mass, raw.load, raw.w
+@njit(cache=True, nogil=True, error_model="numpy")
+def _summary_block(first, last, raw, out):
+    """``summarize`` of gaits first ... last - 1 into ``out`` (a ``Summary``)."""
+    T, M, B = raw.period, raw.mass, raw.load
     mup, mum, cp, cm, ps = raw.mu_plus, raw.mu_minus, raw.c_plus, raw.c_minus, raw.psi_scale
     psu, psv, psn = raw.psi_u, raw.psi_v, raw.psi_n
     rmp, rmm, hs = raw.ramp_mu_plus, raw.ramp_mu_minus, raw.h
-    G, N, P = w.shape
-    lo = np.empty(G)
-    hi = np.empty(G)
-    force = np.empty((G, 2))
-    scale = np.empty(G)
-    mono = np.empty(G, dtype=np.bool_)
-    for g in range(G):
+    N, P = raw.w.shape[1], raw.w.shape[2]
+    for g in range(first, last):
         peak = _velocity_peak(g, raw)
         stribeck = False
         for i in range(P):
@@ -1862,13 +1843,22 @@ def summarize(raw):
         psi = _if_stribeck(raw.stribeck, (psu[g], psv[g], psn[g]))
         up, fp = _bound(1, hs[g], M[g], peak, B[g], mup[g], cp[g], rmp[g], ps[g], psi)
         down, fm = _bound(-1, hs[g], M[g], peak, B[g], mum[g], cm[g], rmm[g], ps[g], psi)
-        hi[g] = up
-        lo[g] = -down
-        force[g, 0] = fp * M[g] / T[g]
-        force[g, 1] = fm * M[g] / T[g]
-        scale[g] = peak
-        mono[g] = not stribeck
-    return lo, hi, force, scale, mono
+        out.v_plus[g] = up
+        out.v_minus[g] = -down
+        out.far_force[g, 0] = fp * M[g] / T[g]
+        out.far_force[g, 1] = fm * M[g] / T[g]
+        out.velocity_scale[g] = peak
+        out.monotone[g] = not stribeck
 
 
-prune_stale_indexes(summarize)  # before any kernel is loaded from the cache (see ``_numba_cache``)
+def summarize(raw) -> Summary:
+    """Per gait (a ``Summary``): dissipation bounds (v_-, v_+; NaN where that side has none), the far mean
+    forces (N, forward and backward) behind them, the velocity scale ``max |w|`` (floored at 1e-3 m/s),
+    and whether the friction is monotone; on every thread (``_threads.run_blocks``)."""
+    G = raw.period.shape[0]
+    out = Summary(np.empty(G), np.empty(G), np.empty((G, 2)), np.empty(G), np.empty(G, dtype=np.bool_))
+    run_blocks(_summary_block, G, (raw, out), min_rows=16)
+    return out
+
+
+prune_stale_indexes(_summary_block)  # before any kernel is loaded from the cache (see ``_numba_cache``)

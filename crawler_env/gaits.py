@@ -24,13 +24,15 @@ from __future__ import annotations
 
 import functools
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
 
 from . import validation as check
+from ._threads import run_blocks
 from .friction import anisotropic_dry
-from .models import DEFAULT_STEPS, GRAVITY, DiscreteCrawler, chain_positions, gravity_force
+from .models import DEFAULT_STEPS, GRAVITY, MAX_STEPS, DiscreteCrawler, chain_row, gravity_force
 from .sampled import SampledCrawler, build_sampled
 from .schedules import Affine, Fourier, PiecewiseLinear
 
@@ -63,28 +65,157 @@ def _fourier_basis(period: float, harmonics: int, with_mean: bool, grid: str, n_
     return basis
 
 
+class _Waveform(NamedTuple):
+    """How the signals of one kind (links at the step ends, or grips at mid-step) are evaluated on one
+    grid of n times: a smooth space's Fourier bases, or a piecewise-linear space's knot interpolation.
+
+    Attributes:
+        basis: the series basis on the grid, transposed, (D, n) (smooth; (0, 0) otherwise).
+        peak: the basis on the ``_PEAK_POINTS`` times a series' peak is taken at, transposed, (D, 512).
+        knot: the knot before each time, (n,) (piecewise linear; (0,) otherwise).
+        frac: where each time lies between that knot and the next, in [0, 1), (n,).
+    """
+
+    basis: np.ndarray
+    peak: np.ndarray
+    knot: np.ndarray
+    frac: np.ndarray
+
+
+@functools.lru_cache(maxsize=64)
+def _waveform(period: float, waveform: str, dim: int, with_mean: bool, grid: str, n_steps: int) -> _Waveform:
+    """The ``_Waveform`` of signals of ``dim`` coefficients on ``_grid(period, grid, n_steps)``, built once."""
+    t = _grid(period, grid, n_steps)
+    if waveform == "piecewise_linear":
+        tk = np.linspace(0.0, period, dim + 1)
+        tt = np.mod(t, period)
+        j = np.minimum((tt / period * dim).astype(np.int64), dim - 1)
+        frac = (tt - tk[j]) / (tk[1] - tk[0])
+        return _Waveform(np.zeros((0, 0)), np.zeros((0, 0)), j, frac)
+    H = (dim - (1 if with_mean else 0)) // 2
+    basis = np.ascontiguousarray(_fourier_basis(period, H, with_mean, grid, n_steps).T)
+    peak = np.ascontiguousarray(_fourier_basis(period, H, with_mean, "peak", 0).T)
+    return _Waveform(basis, peak, np.zeros(0, dtype=np.int64), np.zeros(0))
+
+
 @njit(cache=True)
-def _bounded_series(coeffs, basis_peak, basis):
-    """Fourier series ``coeffs`` (B, C, D) on ``basis`` (n, D), each divided by its peak over
-    ``basis_peak`` when that exceeds 1: (B, n, C). One pass, no temporaries per gait."""
-    B, C, D = coeffs.shape
-    n = basis.shape[0]
-    out = np.empty((B, n, C))
+def _signal(coeffs, wave, out):
+    """One bounded signal ``|s| <= 1`` from its coefficients (D,) on the waveform's grid into ``out`` (n,):
+    a Fourier series divided by its peak where that exceeds 1, or the knots' linear interpolation."""
+    n = out.shape[0]
+    if wave.knot.shape[0] > 0:
+        K = coeffs.shape[0]
+        for p in range(n):
+            j = wave.knot[p]
+            f = wave.frac[p]
+            nxt = j + 1 if j + 1 < K else 0
+            out[p] = coeffs[j] * (1 - f) + coeffs[nxt] * f
+        return
+    D, n_peak = wave.peak.shape
+    peak = 1.0
+    for p in range(n_peak):
+        s = 0.0
+        for d in range(D):
+            s += coeffs[d] * wave.peak[d, p]
+        peak = max(peak, abs(s))
+    out[:] = 0.0
+    for d in range(D):
+        c = coeffs[d]
+        for p in range(n):
+            out[p] += c * wave.basis[d, p]
+    for p in range(n):
+        out[p] /= peak
+
+
+class _Chains(NamedTuple):
+    """What the compiled sampler needs of a discrete gait space and a batch's contexts.
+
+    Attributes:
+        links, grips: the ``_Waveform`` of the links (at the N + 1 step ends) and of the grips (at mid-step).
+        rest, stroke, grip_min: the space's link rest length and stroke (m) and lowest grip.
+        masses: each mass relative to the others (the barycentre's weights), (n,).
+        mu_plus, mu_minus: per gait the dry force at full grip resisting forward / backward slip, N, (B,).
+        h: per gait the step length, s, (B,).
+    """
+
+    links: _Waveform
+    grips: _Waveform
+    rest: float
+    stroke: float
+    grip_min: float
+    masses: np.ndarray
+    mu_plus: np.ndarray
+    mu_minus: np.ndarray
+    h: np.ndarray
+
+
+@njit(cache=True)
+def _decode_one(lc, gc, chains, links, grips):
+    """One gait's link lengths (N + 1, n - 1) and grips (N, n) from its coefficients (n - 1, D) and (n, Dg)."""
+    sig = np.empty(links.shape[0])
+    for j in range(lc.shape[0]):
+        _signal(lc[j], chains.links, sig)
+        for k in range(links.shape[0]):
+            links[k, j] = chains.rest + chains.stroke * sig[k]
+    sig = np.empty(grips.shape[0])
+    half = (1 - chains.grip_min) * 0.5
+    for i in range(gc.shape[0]):
+        _signal(gc[i], chains.grips, sig)
+        for k in range(grips.shape[0]):
+            grips[k, i] = chains.grip_min + half * (1 + sig[k])
+
+
+@njit(cache=True)
+def _grid_size(wave):
+    return max(wave.basis.shape[1], wave.knot.shape[0])
+
+
+@njit(cache=True)
+def _decode_chains(lc, gc, chains):
+    """Link lengths (B, N + 1, n - 1) and grips (B, N, n) of a batch of coefficients (one thread: decoding
+    is for reports and the actuation cost; the solver's path is ``_sample_block``)."""
+    B = lc.shape[0]
+    links = np.empty((B, _grid_size(chains.links), lc.shape[1]))
+    grips = np.empty((B, _grid_size(chains.grips), gc.shape[1]))
     for b in range(B):
-        for c in range(C):
-            peak = 1.0
-            for p in range(basis_peak.shape[0]):
-                s = 0.0
-                for d in range(D):
-                    s += coeffs[b, c, d] * basis_peak[p, d]
-                if abs(s) > peak:
-                    peak = abs(s)
-            for p in range(n):
-                s = 0.0
-                for d in range(D):
-                    s += coeffs[b, c, d] * basis[p, d]
-                out[b, p, c] = s / peak
-    return out
+        _decode_one(lc[b], gc[b], chains, links[b], grips[b])
+    return links, grips
+
+
+@njit(cache=True, nogil=True)
+def _sample_block(start, stop, coeffs, chains, out):
+    """The solver arrays of gaits ``start ... stop - 1`` of a batch of coefficients ``(links (B, n - 1, D),
+    grips (B, n, Dg))``, into ``out`` (``_ChainArrays``); run on every thread by ``_threads.run_blocks``."""
+    n_steps, n = out.w.shape[1], out.w.shape[2]
+    links = np.empty((n_steps + 1, n - 1))
+    grips = np.empty((n_steps, n))
+    total = chains.masses.sum()
+    z, w, mu_p, mu_m = out
+    for b in range(start, stop):
+        _decode_one(coeffs[0][b], coeffs[1][b], chains, links, grips)
+        for k in range(n_steps + 1):
+            chain_row(links[k], chains.masses, total, z[b, k])
+        h = chains.h[b]
+        for k in range(n_steps):
+            for i in range(n):
+                w[b, k, i] = (z[b, k + 1, i] - z[b, k, i]) / h
+                mu_p[b, k, i] = chains.mu_plus[b] * grips[k, i]
+                mu_m[b, k, i] = chains.mu_minus[b] * grips[k, i]
+
+
+class _ChainArrays(NamedTuple):
+    """The solver arrays of a batch of B chain gaits of n masses on N steps.
+
+    Attributes:
+        z: positions relative to the barycentre at the step ends, m, (B, N + 1, n).
+        w: slip offsets, m/s, (B, N, n).
+        mu_plus, mu_minus: dry forces resisting forward / backward slip, N, (B, N, n).
+    """
+
+    z: np.ndarray
+    w: np.ndarray
+    mu_plus: np.ndarray
+    mu_minus: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -229,31 +360,25 @@ class DiscreteGaitSpace:
         """Validate a batch of actions, shape (B, d) or (d,); NaN or infinite entries raise; clipped."""
         return check.actions(actions, self.dim)
 
-    def _signals(self, coeffs: np.ndarray, grid: str, n_steps: int, with_mean: bool) -> np.ndarray:
-        """Bounded signals |s| <= 1 on ``_grid(period, grid, n_steps)``, coeffs (B, C, D) -> (B, n, C)."""
-        t = _grid(self.period, grid, n_steps)
-        if self.waveform == "piecewise_linear":
-            tk = np.linspace(0.0, self.period, self.knots + 1)
-            vals = np.concatenate([coeffs, coeffs[..., :1]], axis=-1)
-            tt = np.mod(t, self.period)
-            j = np.minimum((tt / self.period * self.knots).astype(int), self.knots - 1)
-            frac = (tt - tk[j]) / (tk[1] - tk[0])
-            return np.moveaxis(vals[..., j] * (1 - frac) + vals[..., j + 1] * frac, -1, 1)
-
-        H = (coeffs.shape[2] - (1 if with_mean else 0)) // 2
-        peak = _fourier_basis(self.period, H, with_mean, "peak", 0)
-        return _bounded_series(coeffs, peak, _fourier_basis(self.period, H, with_mean, grid, n_steps))
+    def _chains(self, n_steps: int, mu_plus: np.ndarray, mu_minus: np.ndarray) -> _Chains:
+        """The compiled sampler's view of this space on ``n_steps`` steps, with per-gait dry forces (B,)."""
+        links = _waveform(self.period, self.waveform, self.link_dim, False, "nodes", n_steps)
+        grips = _waveform(self.period, self.waveform, self.grip_dim, True, "midpoints", n_steps)
+        h = np.full(mu_plus.shape[0], self.period / n_steps)
+        masses = np.ones(self.n_masses)
+        return _Chains(links, grips, self.rest_length, self.stroke, self.grip_min, masses, mu_plus, mu_minus, h)
 
     def _split(self, a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         n_l = self.n_links * self.link_dim
-        return a[:, :n_l].reshape(-1, self.n_links, self.link_dim), a[:, n_l:].reshape(-1, self.n_masses, self.grip_dim)
+        lc = np.ascontiguousarray(a[:, :n_l]).reshape(-1, self.n_links, self.link_dim)
+        return lc, np.ascontiguousarray(a[:, n_l:]).reshape(-1, self.n_masses, self.grip_dim)
 
     def decode(self, actions: np.ndarray, n_steps: int = DEFAULT_STEPS) -> DecodedGait:
         """Link lengths and grips of each action on the solver grid."""
         a = self.check_actions(actions)
         lc, gc = self._split(a)
-        links = self.rest_length + self.stroke * self._signals(lc, "nodes", n_steps, with_mean=False)
-        grips = self.grip_min + (1 - self.grip_min) * 0.5 * (1 + self._signals(gc, "midpoints", n_steps, with_mean=True))
+        none = np.zeros(a.shape[0])
+        links, grips = _decode_chains(lc, gc, self._chains(n_steps, none, none))
         return DecodedGait(_grid(self.period, "nodes", n_steps).copy(), links, grips)
 
     def encode(self, link_coeffs: np.ndarray, grip_coeffs: np.ndarray) -> np.ndarray:
@@ -275,19 +400,31 @@ class DiscreteGaitSpace:
             actions: shape (B, d) or (d,).
             context: per gait ``[slope, friction_scale, mass_scale]``, shape (B, 3) or (3,).
         """
-        gait = self.decode(actions, n_steps)
-        B = gait.links.shape[0]
+        a = self.check_actions(actions)
+        B = a.shape[0]
+        n_steps = check.count("n_steps", n_steps, 4, MAX_STEPS)
         ctx = check.contexts(Context().as_array() if context is None else context, B)
         slope, fscale, mscale = ctx[:, 0], ctx[:, 1], ctx[:, 2]
-        m = self.mass * mscale
-        z = chain_positions(gait.links, np.ones(self.n_masses))
-        weight = (m * GRAVITY * fscale)[:, None, None]
-        mu_p = self.mu_forward * weight * gait.grips
-        mu_m = self.mu_backward * weight * gait.grips
-        zero = np.zeros(mu_p.shape)
-        M = m * self.n_masses
-        load = np.repeat(gravity_force(M, slope)[:, None], n_steps, axis=1)
-        return build_sampled(np.full(B, self.period), M, load, z, mu_p, mu_m, zero, zero)
+        n = self.n_masses
+        with np.errstate(over="ignore", invalid="ignore"):  # an overflow raises below, with the reason
+            m = self.mass * mscale
+            weight = m * GRAVITY * fscale
+            chains = self._chains(n_steps, self.mu_forward * weight, self.mu_backward * weight)
+            M = m * n
+            load = np.repeat(gravity_force(M, slope)[:, None], n_steps, axis=1)
+        lc, gc = self._split(a)
+        out = _ChainArrays(*(np.empty((B, n_steps + k, n)) for k in (1, 0, 0, 0)))
+        run_blocks(_sample_block, B, ((lc, gc), chains, out), min_rows=8)
+        # the inputs are checked, so the arrays are valid by construction but for float64 overflow
+        if not all(np.isfinite(x.sum()) or np.isfinite(x).all() for x in (*out, load, M)):
+            raise ValueError(
+                "the gaits' forces or slip offsets overflow float64: mass, mass_scale, friction_scale, the "
+                "friction coefficients or the period are too extreme"
+            )
+        zero = np.zeros(out.mu_plus.shape)
+        h = np.repeat(chains.h[:, None], n_steps, axis=1)
+        period = np.full(B, self.period)
+        return build_sampled(period, M, load, out.z, out.mu_plus, out.mu_minus, zero, zero, w=out.w, h=h, validate=False)
 
     def actuation_cost(self, actions: np.ndarray, n_steps: int = DEFAULT_STEPS) -> np.ndarray:
         """Mean over the period of ``sum_j (l_j' / (stroke / T))^2`` (dimensionless), shape (B,)."""
@@ -312,7 +449,7 @@ class DiscreteGaitSpace:
         return DiscreteCrawler(masses=masses, friction=laws, period=self.period, links=links, slope=float(slope))
 
     def _schedules(self, coeffs: np.ndarray, with_mean: bool) -> list:
-        """The bounded signals of ``_signals`` as schedules, coeffs (C, D)."""
+        """The bounded signals of ``_signal`` as schedules, coeffs (C, D)."""
         T = self.period
         if self.waveform == "piecewise_linear":
             tk = tuple(np.linspace(0.0, T, self.knots + 1)[:-1])

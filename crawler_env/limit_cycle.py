@@ -18,7 +18,6 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, fields
 
-import numba
 import numpy as np
 
 from . import _kernels as K
@@ -394,13 +393,7 @@ def _run_monotone(sampled: SampledCrawler, lo, hi, scale, tol: Tolerances) -> K.
         width_tol=tol.width * scale,
         max_periods=int(tol.max_periods),
     )
-    return K.monotone_attractor_batch(searches, sampled.raw(), _blocks(sampled.n_gaits))
-
-
-def _blocks(n_gaits: int) -> int:
-    """Blocks the batch kernel cuts n gaits into: one on one thread, else four per thread (load balance)."""
-    threads = numba.get_num_threads()
-    return 1 if threads == 1 else min(n_gaits, 4 * threads)
+    return K.monotone_attractor_batch(searches, sampled.raw())
 
 
 def _monotone(

@@ -12,6 +12,7 @@ from dataclasses import dataclass, replace
 from functools import cached_property
 
 import numpy as np
+from numba import njit
 
 from . import validation as check
 from .friction import FrictionLaw
@@ -82,16 +83,57 @@ def chain_positions(lengths: np.ndarray, masses: np.ndarray) -> np.ndarray:
     """Positions relative to the barycentre of masses joined in a chain by links of these lengths:
     shape (..., n - 1) -> (..., n). Linear, so the links' rates give the masses' relative rates.
 
-    The one chain formula every path uses: ``DiscreteCrawler`` and the discrete gait space's batches."""
-    lengths = np.asarray(lengths, dtype=float)
-    x = np.concatenate([np.zeros(lengths.shape[:-1] + (1,)), np.cumsum(lengths, axis=-1)], axis=-1)
-    return relative_to_barycentre(x, masses)
+    The one chain formula every path uses (``chain_row``): ``DiscreteCrawler`` and the discrete gait
+    space's compiled batches."""
+    lengths = np.ascontiguousarray(lengths, dtype=float)
+    m = np.ascontiguousarray(masses, dtype=float)
+    rows = lengths.reshape(-1, lengths.shape[-1])
+    out = np.empty((rows.shape[0], m.size))
+    _chain_rows(rows, m, float(m.sum()), out)
+    return out.reshape(lengths.shape[:-1] + (m.size,))
 
 
 def relative_to_barycentre(x: np.ndarray, masses: np.ndarray) -> np.ndarray:
     """Positions (or rates) of masses in any frame, shape (..., n), as seen from their barycentre."""
-    m = np.asarray(masses, dtype=float)
-    return x - (x @ m / m.sum())[..., None]
+    out = np.array(x, dtype=float, order="C")
+    m = np.ascontiguousarray(masses, dtype=float)
+    _barycentric_rows(out.reshape(-1, m.size), m, float(m.sum()))
+    return out
+
+
+@njit(cache=True, inline="always")
+def chain_row(lengths, masses, total, out):
+    """One chain: links ``lengths`` (n - 1,) joining ``masses`` (n,) of sum ``total`` -> positions relative
+    to their barycentre, written into ``out`` (n,), m. Called by the compiled gait batches too."""
+    x = 0.0
+    out[0] = 0.0
+    for j in range(lengths.shape[0]):
+        x += lengths[j]
+        out[j + 1] = x
+    barycentric_row(out, masses, total)
+
+
+@njit(cache=True, inline="always")
+def barycentric_row(x, masses, total):
+    """Positions ``x`` (n,) of ``masses`` (n,) of sum ``total`` made relative to their barycentre, in place."""
+    s = 0.0
+    for i in range(x.shape[0]):
+        s += x[i] * masses[i]
+    c = s / total
+    for i in range(x.shape[0]):
+        x[i] -= c
+
+
+@njit(cache=True)
+def _chain_rows(lengths, masses, total, out):
+    for r in range(lengths.shape[0]):
+        chain_row(lengths[r], masses, total, out[r])
+
+
+@njit(cache=True)
+def _barycentric_rows(x, masses, total):
+    for r in range(x.shape[0]):
+        barycentric_row(x[r], masses, total)
 
 
 def _load_schedule(load: ScheduleLike, slope: float, mass: float, period: float) -> Schedule:

@@ -146,7 +146,7 @@ class SampledCrawler:
 
     @cached_property
     def _summary(self) -> K.Summary:
-        return K.Summary(*K.summarize(self.raw()))
+        return K.summarize(self.raw())
 
     @cached_property
     def tables(self) -> K.Tables:
@@ -260,6 +260,7 @@ def build_sampled(
     w: np.ndarray | None = None,
     h: np.ndarray | None = None,
     kink: np.ndarray | None = None,
+    validate: bool = True,
 ) -> SampledCrawler:
     """Assemble a batch from positions at step ends and coefficients at mid-step.
 
@@ -278,6 +279,9 @@ def build_sampled(
             (G, N, P)) when known more exactly than by differencing ``z_contacts``.
         h: step lengths, s, shape (G, N); default ``period / N``.
         kink: kinks of the shape at step starts, shape (G, N); default none.
+        validate: check every array (``SampledCrawler``); False only for arrays valid by construction
+            from checked inputs (a gait space's compiled sampler, whose outputs it checks are finite):
+            the checks are most of a single gait's sampling cost.
     """
     period = np.asarray(period, dtype=float)
     G = period.shape[0]
@@ -311,7 +315,13 @@ def build_sampled(
         kink=np.zeros((G, N), dtype=bool) if kink is None else np.asarray(kink, dtype=bool),
     )
     exact = ("psi_n", "kink")  # integer and boolean arrays keep their types
-    return SampledCrawler(**{k: np.ascontiguousarray(v, dtype=None if k in exact else float) for k, v in arrays.items()})
+    arrays = {k: np.ascontiguousarray(v, dtype=None if k in exact else float) for k, v in arrays.items()}
+    if validate:
+        return SampledCrawler(**arrays)
+    trusted = object.__new__(SampledCrawler)
+    for k, v in arrays.items():
+        object.__setattr__(trusted, k, v)
+    return trusted
 
 
 def _ramp_arrays(ramp_z, ramp_mu, h: np.ndarray) -> tuple[np.ndarray, ...]:

@@ -245,3 +245,52 @@ def test_batched_limit_cycles_are_bit_identical_for_any_thread_count():
     first = runs[1]
     for r in runs.values():
         np.testing.assert_array_equal(r, first)
+
+
+@pytest.mark.parametrize("kwargs", [{}, {"waveform": "piecewise_linear", "knots": 5, "n_masses": 4}])
+def test_gait_sampling_and_bounds_are_bit_identical_for_any_thread_count(kwargs):
+    # the compiled sampler and summarize run in blocks on the thread pool: no block may change a bit
+    import numba
+
+    space = DiscreteGaitSpace(**kwargs)
+    rng = np.random.default_rng(12)
+    actions = rng.uniform(-1.2, 1.2, (83, space.dim))
+    contexts = np.column_stack([rng.uniform(-0.1, 0.1, 83), rng.uniform(0.7, 1.3, 83), rng.uniform(0.8, 1.2, 83)])
+    before = numba.get_num_threads()
+    runs = []
+    try:
+        for n in sorted({1, min(2, numba.config.NUMBA_NUM_THREADS), numba.config.NUMBA_NUM_THREADS}):
+            numba.set_num_threads(n)
+            s = space.sample(actions, contexts, 96)
+            runs.append([s.z, s.w, s.mu_plus, s.mu_minus, *s.dissipation_bounds(False), s.velocity_scale])
+    finally:
+        numba.set_num_threads(before)
+    for run in runs[1:]:
+        for a, b in zip(run, runs[0]):
+            np.testing.assert_array_equal(a, b)
+    # and each gait alone gives the same bits as in the batch
+    one = space.sample(actions[40], contexts[40], 96)
+    np.testing.assert_array_equal(one.w[0], runs[0][1][40])
+
+
+def test_a_block_that_raises_raises_in_the_caller():
+    from crawler_env._threads import run_blocks
+
+    def kernel(start, stop, out):
+        out[start:stop] = 1.0
+        if start > 0:
+            raise ValueError(f"block {start} failed")
+
+    import numba
+
+    before = numba.get_num_threads()
+    out = np.zeros(64)
+    try:
+        numba.set_num_threads(min(2, numba.config.NUMBA_NUM_THREADS))
+        if numba.get_num_threads() < 2:
+            pytest.skip("one thread: blocks run on the caller")
+        with pytest.raises(ValueError, match="block 32 failed"):
+            run_blocks(kernel, 64, (out,))
+    finally:
+        numba.set_num_threads(before)
+    assert np.all(out == 1.0)  # every block ran to its end before the error came back

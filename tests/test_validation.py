@@ -7,6 +7,7 @@ import pytest
 
 import crawler_env as ce
 from crawler_env import examples as ex
+from crawler_env.gaits import DiscreteGaitSpace
 
 T = 1.0
 LINKS = [ce.Fourier(T, 1.0, sin=(0.2,))]
@@ -171,3 +172,19 @@ def test_batched_gait_path_validates_contexts_and_handles_empty_batches():
 def test_an_orbit_far_outside_the_bounds_does_not_settle_in_round_off():
     rep = ce.converge(ex.default_crawler(), [1e100], tol=ce.Tolerances(max_periods=10))
     assert not rep.converged[0]
+
+
+@pytest.mark.parametrize(
+    ("space_kwargs", "context", "n_steps", "match"),
+    [
+        ({"mass": 1e305}, [0.0, 1.0, 1e10], 64, "overflow float64"),
+        ({"mu_forward": 1e307}, [0.0, 1e10, 1.0], 64, "overflow float64"),
+        ({}, None, 3, "n_steps must be an integer"),
+        ({}, [0.0, 1.0, 0.0], 64, "mass scales must be positive"),
+    ],
+)
+def test_gait_space_sampling_refuses_what_would_reach_the_kernels_non_finite(space_kwargs, context, n_steps, match):
+    # the compiled sampler's arrays skip SampledCrawler's checks: its inputs and outputs are checked instead
+    space = DiscreteGaitSpace(**space_kwargs)
+    with pytest.raises(ValueError, match=match):
+        space.sample(np.zeros((2, space.dim)), context, n_steps)

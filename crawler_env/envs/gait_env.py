@@ -134,6 +134,7 @@ class GaitVectorEnv(VectorEnv):
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self._rngs = [np.random.default_rng() for _ in range(self.num_envs)]
         self._contexts = np.tile(self.task.ranges.nominal, (self.num_envs, 1))
+        self._randomised = self.task.ranges.randomised
         self._done = np.zeros(self.num_envs, dtype=bool)  # finished, not reset yet (NEXT_STEP, DISABLED)
         self._last_actions = np.zeros((self.num_envs, self.task.dim))  # what render draws (zeros: the rest gait)
         self._last_velocity = np.full(self.num_envs, np.nan)
@@ -162,6 +163,8 @@ class GaitVectorEnv(VectorEnv):
         return self._contexts.astype(np.float32), {}
 
     def _redraw(self, mask: np.ndarray) -> None:
+        if not self._randomised:  # every draw is the nominal context (a few us per env and step saved)
+            return
         for i in np.flatnonzero(mask):
             self._contexts[i] = self.task.ranges.draw(self._rngs[i])
 

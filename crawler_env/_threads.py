@@ -1,0 +1,61 @@
+"""Compiled kernels that release the GIL, run over a batch's gaits on the threads numba may use.
+
+A kernel compiled with ``nogil=True`` that fills rows ``[start, stop)`` of its outputs runs here in
+contiguous blocks on a ``concurrent.futures`` pool of ``numba.get_num_threads()`` threads (bounded
+by ``NUMBA_NUM_THREADS`` and ``numba.set_num_threads``). Against numba's ``prange`` this measured the
+same scaling on the batch kernels without a parallel compile of each (seconds of a first run), and
+no slowdown where ``prange`` kernels and pool threads take turns (``benchmarks/RESULTS.md``). A row's
+values never depend on its block, so results are bit-identical for any thread count.
+"""
+
+from __future__ import annotations
+
+import os
+import threading
+from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor, wait
+
+import numba
+
+__all__ = ["run_blocks"]
+
+_lock = threading.Lock()
+_pools: dict[int, ThreadPoolExecutor] = {}
+_pid = os.getpid()
+
+
+def _executor(threads: int) -> ThreadPoolExecutor:
+    """The process's pool of ``threads`` workers (made again in a forked child: threads do not survive a fork)."""
+    global _pid
+    with _lock:
+        if _pid != os.getpid():
+            _pools.clear()
+            _pid = os.getpid()
+        if threads not in _pools:
+            _pools[threads] = ThreadPoolExecutor(threads, "crawler_env")
+        return _pools[threads]
+
+
+def run_blocks(kernel: Callable[..., None], n_rows: int, args: tuple, per_thread: int = 1, min_rows: int = 1) -> None:
+    """``kernel(start, stop, *args)`` over rows ``0 ... n_rows - 1`` in contiguous blocks on every thread.
+
+    Args:
+        kernel: a ``nogil`` compiled function that fills rows ``[start, stop)`` of arrays in ``args``.
+        n_rows: the batch size.
+        args: the kernel's arguments after ``start, stop``.
+        per_thread: blocks per thread (more balance the load when rows differ in cost).
+        min_rows: fewest rows of a block (below, a task's overhead of tens of microseconds shows).
+
+    Raises:
+        Whatever a block raised (the first one, after every block has finished).
+    """
+    threads = numba.get_num_threads()
+    blocks = min(threads * per_thread, n_rows // max(1, min_rows))
+    if threads == 1 or blocks <= 1:
+        kernel(0, n_rows, *args)
+        return
+    pool = _executor(threads)
+    futures = [pool.submit(kernel, j * n_rows // blocks, (j + 1) * n_rows // blocks, *args) for j in range(blocks)]
+    wait(futures)  # every block ends before anything (an error included) goes back to the caller
+    for f in futures:
+        f.result()
