@@ -14,21 +14,16 @@ Three figures, each the best of ``--repeats`` CPU times:
 from __future__ import annotations
 
 import argparse
-import time
 
 import gymnasium as gym
 import numpy as np
+from timing import best_of  # benchmarks/timing.py (the script's folder is on sys.path)
 
 import crawler_env as ce  # registers the ids
 
 
 def best_cpu(f, repeats: int) -> float:
-    times = []
-    for _ in range(repeats):
-        t = time.process_time()
-        f()
-        times.append(time.process_time() - t)
-    return min(times)
+    return best_of(f, repeats)[0]
 
 
 def main() -> None:

@@ -1760,15 +1760,9 @@ def _psi_sup(sign, far, uu, vv, n):
 
 
 @njit(cache=True, error_model="numpy")
-def _bound(sign, hs, M, W, B, mu, c, rmu, ps, psi):
-    """Bound v_+ (sign=+1) or -v_- (sign=-1) of one gait from cond:Dcoer; and the far mean force (N).
-
-    For v >= R every contact slides forward and the friction beats the load over a period:
-    ``v_+ = R + ||l_d^+||_1``. ``psi``: the gait's Stribeck tables (knots (P, L), values (P, L),
-    counts (P,)), or None in a batch without any. Returns (bound, mean force at far velocities / M
-    over a period times T, i.e. ``A_far``); bound is NaN when ``C <= 0`` and ``A_far >= 0`` (no attractor).
-    """
-    N, P = mu.shape
+def _psi_sups(sign, psi, P):
+    """Per contact the sup of ``sign * psi`` far out and near (``_psi_sup``) and the largest knot reached,
+    for ``psi`` a gait's Stribeck tables (knots, values, counts) or None (zeros)."""
     far = np.zeros(P)
     near = np.zeros(P)
     reach = 0.0
@@ -1781,6 +1775,20 @@ def _bound(sign, hs, M, W, B, mu, c, rmu, ps, psi):
                 near[i] = _psi_sup(sign, False, psu[i], psv[i], n)
                 for x in (abs(psu[i, 0]), abs(psu[i, n - 1])):
                     reach = x if x > reach else reach
+    return far, near, reach
+
+
+@njit(cache=True, error_model="numpy")
+def _bound(sign, hs, M, W, B, mu, c, rmu, ps, psi):
+    """Bound v_+ (sign=+1) or -v_- (sign=-1) of one gait from cond:Dcoer; and the far mean force (N).
+
+    For v >= R every contact slides forward and the friction beats the load over a period:
+    ``v_+ = R + ||l_d^+||_1``. ``psi``: the gait's Stribeck tables (knots (P, L), values (P, L),
+    counts (P,)), or None in a batch without any. Returns (bound, mean force at far velocities / M
+    over a period times T, i.e. ``A_far``); bound is NaN when ``C <= 0`` and ``A_far >= 0`` (no attractor).
+    """
+    N, P = mu.shape
+    far, near, reach = _psi_sups(sign, psi, P)
     # per-step sums once; the bound itself then loops over steps only
     base = np.empty(N)
     c_k = np.empty(N)

@@ -21,16 +21,22 @@ __all__ = ["run_blocks"]
 
 _lock = threading.Lock()
 _pools: dict[int, ThreadPoolExecutor] = {}
-_pid = os.getpid()
+
+
+def _forget_pools() -> None:
+    """In a forked child: the parent's pool threads (and a lock one of them may hold) did not come along."""
+    global _lock
+    _lock = threading.Lock()
+    _pools.clear()
+
+
+if hasattr(os, "register_at_fork"):
+    os.register_at_fork(after_in_child=_forget_pools)
 
 
 def _executor(threads: int) -> ThreadPoolExecutor:
-    """The process's pool of ``threads`` workers (made again in a forked child: threads do not survive a fork)."""
-    global _pid
+    """The process's pool of ``threads`` workers, made on first use."""
     with _lock:
-        if _pid != os.getpid():
-            _pools.clear()
-            _pid = os.getpid()
         if threads not in _pools:
             _pools[threads] = ThreadPoolExecutor(threads, "crawler_env")
         return _pools[threads]

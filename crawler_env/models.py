@@ -87,7 +87,7 @@ def chain_positions(lengths: np.ndarray, masses: np.ndarray) -> np.ndarray:
     space's compiled batches."""
     lengths = np.ascontiguousarray(lengths, dtype=float)
     m = np.ascontiguousarray(masses, dtype=float)
-    rows = lengths.reshape(-1, lengths.shape[-1])
+    rows = lengths.reshape(int(np.prod(lengths.shape[:-1])), lengths.shape[-1])  # (0,)-wide rows for one mass
     out = np.empty((rows.shape[0], m.size))
     _chain_rows(rows, m, float(m.sum()), out)
     return out.reshape(lengths.shape[:-1] + (m.size,))
@@ -97,7 +97,7 @@ def relative_to_barycentre(x: np.ndarray, masses: np.ndarray) -> np.ndarray:
     """Positions (or rates) of masses in any frame, shape (..., n), as seen from their barycentre."""
     out = np.array(x, dtype=float, order="C")
     m = np.ascontiguousarray(masses, dtype=float)
-    _barycentric_rows(out.reshape(-1, m.size), m, float(m.sum()))
+    _barycentric_rows(out.reshape(int(np.prod(out.shape[:-1])), m.size), m, float(m.sum()))
     return out
 
 

@@ -293,35 +293,22 @@ def build_sampled(
         psi_scale = np.ones((G, N, P))
     psi_u, psi_v, psi_n = _packed_stribeck_tables(psi_tables, G, P)
     wa, wb, rmp, rmm = _ramp_arrays(ramp_z, ramp_mu, h)
-    arrays = dict(
-        period=period,
-        mass=np.asarray(mass, dtype=float),
-        load=np.asarray(load, dtype=float),
-        w=w,
-        mu_plus=mu_plus,
-        mu_minus=mu_minus,
-        c_plus=c_plus,
-        c_minus=c_minus,
-        psi_scale=psi_scale,
-        psi_u=psi_u,
-        psi_v=psi_v,
-        psi_n=psi_n,
-        ramp_wa=wa,
-        ramp_wb=wb,
-        ramp_mu_plus=rmp,
-        ramp_mu_minus=rmm,
-        z=z_contacts if z_tracked is None else z_tracked,
-        h=h,
-        kink=np.zeros((G, N), dtype=bool) if kink is None else np.asarray(kink, dtype=bool),
-    )
+    ramps = dict(ramp_wa=wa, ramp_wb=wb, ramp_mu_plus=rmp, ramp_mu_minus=rmm)
+    arrays = dict(period=period, mass=np.asarray(mass, dtype=float), load=np.asarray(load, dtype=float), w=w)
+    arrays |= dict(mu_plus=mu_plus, mu_minus=mu_minus, c_plus=c_plus, c_minus=c_minus, psi_scale=psi_scale)
+    arrays |= dict(psi_u=psi_u, psi_v=psi_v, psi_n=psi_n, **ramps, z=z_contacts if z_tracked is None else z_tracked, h=h)
+    arrays["kink"] = np.zeros((G, N), dtype=bool) if kink is None else np.asarray(kink, dtype=bool)
     exact = ("psi_n", "kink")  # integer and boolean arrays keep their types
     arrays = {k: np.ascontiguousarray(v, dtype=None if k in exact else float) for k, v in arrays.items()}
-    if validate:
-        return SampledCrawler(**arrays)
-    trusted = object.__new__(SampledCrawler)
-    for k, v in arrays.items():
-        object.__setattr__(trusted, k, v)
-    return trusted
+    return SampledCrawler(**arrays) if validate else _unchecked(arrays)
+
+
+def _unchecked(arrays: dict[str, np.ndarray]) -> SampledCrawler:
+    """A ``SampledCrawler`` of arrays valid by construction, without ``_validate``."""
+    sampled = object.__new__(SampledCrawler)
+    for name, value in arrays.items():
+        object.__setattr__(sampled, name, value)
+    return sampled
 
 
 def _ramp_arrays(ramp_z, ramp_mu, h: np.ndarray) -> tuple[np.ndarray, ...]:

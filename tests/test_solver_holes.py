@@ -294,3 +294,26 @@ def test_a_block_that_raises_raises_in_the_caller():
     finally:
         numba.set_num_threads(before)
     assert np.all(out == 1.0)  # every block ran to its end before the error came back
+
+
+def test_a_forked_child_solves_on_its_own_pool():
+    # a fork (SubprocVecEnv, multiprocessing) copies no threads: the child must not wait on the parent's pool
+    import multiprocessing as mp
+
+    import numba
+
+    if "fork" not in mp.get_all_start_methods() or numba.config.NUMBA_NUM_THREADS < 2:
+        pytest.skip("needs fork and two threads")
+    space = DiscreteGaitSpace()
+    actions = np.random.default_rng(3).uniform(-1, 1, (40, space.dim))
+    expected = GaitTask(space).evaluate(actions).reward  # the parent's pool now exists
+    with mp.get_context("fork").Pool(1) as pool:
+        got = pool.apply_async(_rewards_in_child, (actions,)).get(timeout=120)
+    np.testing.assert_array_equal(got, expected)
+
+
+def _rewards_in_child(actions):
+    import numba
+
+    numba.set_num_threads(2)
+    return GaitTask(DiscreteGaitSpace()).evaluate(actions).reward
