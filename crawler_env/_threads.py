@@ -3,9 +3,10 @@
 A kernel compiled with ``nogil=True`` that fills rows ``[start, stop)`` of its outputs runs here in
 contiguous blocks on a ``concurrent.futures`` pool of ``numba.get_num_threads()`` threads (bounded
 by ``NUMBA_NUM_THREADS`` and ``numba.set_num_threads``). Against numba's ``prange`` this measured the
-same scaling on the batch kernels without a parallel compile of each (seconds of a first run), and
-no slowdown where ``prange`` kernels and pool threads take turns (``benchmarks/RESULTS.md``). A row's
-values never depend on its block, so results are bit-identical for any thread count.
+same scaling on the batch kernels without a parallel compile of each (seconds of a first run); every
+batch kernel goes through here, because ``prange`` kernels and pool threads taking turns measured
+slower on two threads than on one (``benchmarks/RESULTS.md``). A row's values never depend on its
+block, so results are bit-identical for any thread count.
 """
 
 from __future__ import annotations

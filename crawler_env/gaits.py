@@ -195,12 +195,12 @@ def _sample_block(start, stop, coeffs, chains, out):
         _decode_one(coeffs[0][b], coeffs[1][b], chains, links, grips)
         for k in range(n_steps + 1):
             chain_row(links[k], chains.masses, total, z[b, k])
-        h = chains.h[b]
+        h, full_plus, full_minus = chains.h[b], chains.mu_plus[b], chains.mu_minus[b]
         for k in range(n_steps):
             for i in range(n):
                 w[b, k, i] = (z[b, k + 1, i] - z[b, k, i]) / h
-                mu_p[b, k, i] = chains.mu_plus[b] * grips[k, i]
-                mu_m[b, k, i] = chains.mu_minus[b] * grips[k, i]
+                mu_p[b, k, i] = full_plus * grips[k, i]
+                mu_m[b, k, i] = full_minus * grips[k, i]
 
 
 class _ChainArrays(NamedTuple):
@@ -377,8 +377,8 @@ class DiscreteGaitSpace:
         """Link lengths and grips of each action on the solver grid."""
         a = self.check_actions(actions)
         lc, gc = self._split(a)
-        none = np.zeros(a.shape[0])
-        links, grips = _decode_chains(lc, gc, self._chains(n_steps, none, none))
+        unused = np.zeros(a.shape[0])  # decoding needs no forces
+        links, grips = _decode_chains(lc, gc, self._chains(n_steps, unused, unused))
         return DecodedGait(_grid(self.period, "nodes", n_steps).copy(), links, grips)
 
     def encode(self, link_coeffs: np.ndarray, grip_coeffs: np.ndarray) -> np.ndarray:
@@ -416,15 +416,14 @@ class DiscreteGaitSpace:
         out = _ChainArrays(*(np.empty((B, n_steps + k, n)) for k in (1, 0, 0, 0)))
         run_blocks(_sample_block, B, ((lc, gc), chains, out), min_rows=8)
         # the inputs are checked, so the arrays are valid by construction but for float64 overflow
-        if not all(np.isfinite(x.sum()) or np.isfinite(x).all() for x in (*out, load, M)):
+        if not all(check.all_finite(x) for x in (*out, load, M)):
             raise ValueError(
                 "the gaits' forces or slip offsets overflow float64: mass, mass_scale, friction_scale, the "
                 "friction coefficients or the period are too extreme"
             )
         zero = np.zeros(out.mu_plus.shape)
-        h = np.repeat(chains.h[:, None], n_steps, axis=1)
-        period = np.full(B, self.period)
-        return build_sampled(period, M, load, out.z, out.mu_plus, out.mu_minus, zero, zero, w=out.w, h=h, validate=False)
+        period = np.full(B, self.period)  # build_sampled's steps: period / n_steps, as chains.h
+        return build_sampled(period, M, load, out.z, out.mu_plus, out.mu_minus, zero, zero, w=out.w, validate=False)
 
     def actuation_cost(self, actions: np.ndarray, n_steps: int = DEFAULT_STEPS) -> np.ndarray:
         """Mean over the period of ``sum_j (l_j' / (stroke / T))^2`` (dimensionless), shape (B,)."""

@@ -283,9 +283,11 @@ class LimitCycleBatch:
 
     @staticmethod
     def concatenate(parts: Sequence[LimitCycleBatch]) -> LimitCycleBatch:
-        """One batch from several, in order."""
+        """One batch from several, in order (one batch comes back as it is: no copy of its arrays)."""
         if not parts:
             raise ValueError("nothing to concatenate")
+        if len(parts) == 1:
+            return parts[0]
         offsets = np.cumsum([0] + [len(p) for p in parts])
         special = {int(o) + g: item for o, p in zip(offsets, parts) for g, item in p.special.items()}
         arrays = {

@@ -21,6 +21,7 @@ from functools import cached_property
 import numpy as np
 
 from . import _kernels as K
+from . import validation as check
 
 __all__ = ["SampledCrawler", "build_sampled", "stack_sampled"]
 
@@ -198,10 +199,7 @@ def _validate(s: SampledCrawler) -> None:
         arr = getattr(s, f.name)
         if not isinstance(arr, np.ndarray):
             raise ValueError(f"SampledCrawler.{f.name} must be a numpy array, got {type(arr).__name__}")
-        # a sum is finite only if every entry is (the exact test only where it overflowed)
-        if f.name not in ("psi_n", "kink") and (
-            arr.dtype != np.float64 or (not np.isfinite(arr.sum()) and not np.all(np.isfinite(arr)))
-        ):
+        if f.name not in ("psi_n", "kink") and (arr.dtype != np.float64 or not check.all_finite(arr)):
             raise ValueError(f"SampledCrawler.{f.name} must be finite float64 values")
     G = s.period.shape[0] if s.period.ndim == 1 else -1
     if G < 1 or s.w.ndim != 3 or s.w.shape[0] != G:
@@ -293,11 +291,27 @@ def build_sampled(
         psi_scale = np.ones((G, N, P))
     psi_u, psi_v, psi_n = _packed_stribeck_tables(psi_tables, G, P)
     wa, wb, rmp, rmm = _ramp_arrays(ramp_z, ramp_mu, h)
-    ramps = dict(ramp_wa=wa, ramp_wb=wb, ramp_mu_plus=rmp, ramp_mu_minus=rmm)
-    arrays = dict(period=period, mass=np.asarray(mass, dtype=float), load=np.asarray(load, dtype=float), w=w)
-    arrays |= dict(mu_plus=mu_plus, mu_minus=mu_minus, c_plus=c_plus, c_minus=c_minus, psi_scale=psi_scale)
-    arrays |= dict(psi_u=psi_u, psi_v=psi_v, psi_n=psi_n, **ramps, z=z_contacts if z_tracked is None else z_tracked, h=h)
-    arrays["kink"] = np.zeros((G, N), dtype=bool) if kink is None else np.asarray(kink, dtype=bool)
+    arrays = dict(
+        period=period,
+        mass=np.asarray(mass, dtype=float),
+        load=np.asarray(load, dtype=float),
+        w=w,
+        mu_plus=mu_plus,
+        mu_minus=mu_minus,
+        c_plus=c_plus,
+        c_minus=c_minus,
+        psi_scale=psi_scale,
+        psi_u=psi_u,
+        psi_v=psi_v,
+        psi_n=psi_n,
+        ramp_wa=wa,
+        ramp_wb=wb,
+        ramp_mu_plus=rmp,
+        ramp_mu_minus=rmm,
+        z=z_contacts if z_tracked is None else z_tracked,
+        h=h,
+        kink=np.zeros((G, N), dtype=bool) if kink is None else np.asarray(kink, dtype=bool),
+    )
     exact = ("psi_n", "kink")  # integer and boolean arrays keep their types
     arrays = {k: np.ascontiguousarray(v, dtype=None if k in exact else float) for k, v in arrays.items()}
     return SampledCrawler(**arrays) if validate else _unchecked(arrays)

@@ -306,8 +306,6 @@ class GaitTask:
             resample = lambda g, n, acts=acts, ctxs=ctxs: self.space.sample(acts[g], ctxs[g], n)  # noqa: E731
             sampled = self.space.sample(acts, ctxs, self.n_steps)
             parts.append(limit_cycles(sampled, self.n_steps, tol, False, from_rest, resample, strict))
-        if len(parts) == 1:
-            return parts[0]
         return LimitCycleBatch.concatenate(parts) if parts else LimitCycleBatch.empty()
 
     def evaluate(self, actions: np.ndarray, contexts: np.ndarray | None = None) -> TaskResult:

@@ -52,6 +52,12 @@ def finite_array(name: str, value: object) -> np.ndarray:
     return arr
 
 
+def all_finite(arr: np.ndarray) -> bool:
+    """Whether every entry of a float array is finite: one sum (finite only if every entry is), the
+    exact test only where the sum overflowed. For large arrays on hot paths."""
+    return bool(np.isfinite(arr.sum()) or np.all(np.isfinite(arr)))
+
+
 def positive(name: str, value: object) -> float:
     """A finite float > 0."""
     out = finite(name, value)
