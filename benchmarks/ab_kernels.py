@@ -14,6 +14,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import importlib.util
+import inspect
 import os
 import subprocess
 import sys
@@ -49,7 +50,28 @@ def load_old(rev: str):
     module = importlib.util.module_from_spec(spec)
     sys.modules[spec.name] = module
     spec.loader.exec_module(module)
-    return module
+    return _Adapted(module)
+
+
+class _Adapted:
+    """An older kernels module behind this tree's calls: before the thread pool (12c2e4e) the batch
+    kernel took a block count and ``summarize`` returned a plain tuple."""
+
+    def __init__(self, module) -> None:
+        self._module = module
+
+    def __getattr__(self, name: str):
+        return getattr(self._module, name)
+
+    def monotone_attractor_batch(self, searches, raw):
+        kernel = self._module.monotone_attractor_batch
+        if "blocks" in inspect.signature(getattr(kernel, "py_func", kernel)).parameters:
+            return kernel(searches, raw, 1)  # one thread, as this harness runs
+        return kernel(searches, raw)
+
+    def summarize(self, raw):
+        out = self._module.summarize(raw)
+        return out if isinstance(out, new_kernels.Summary) else new_kernels.Summary(*out)
 
 
 def use(kernels, batches) -> None:
