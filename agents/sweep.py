@@ -3,13 +3,15 @@
     python train.py sweep --grid '{"seed": [0, 1, 2, 3]}' --out runs/sweep --timesteps 4096
     python train.py sweep --grid '{"algo": ["ppo", "sac"], "env_kwargs.slope_range": [[0, 0], [0, 0.1]]}'
     python train.py sweep --search '{"env_kwargs.actuation_cost_weight": {"uniform": [0, 0.1]}}' --samples 8
+    python train.py sweep --grid '{"hyperparams.ent_coef": [0, 0.01], "seed": [0, 1]}'
     python train.py sweep ... --resume                 # continue an interrupted sweep in --out
     python train.py sweep ... --address ray://head:10001   # on a cluster instead of local Ray
 
 Each trial is the ordinary training run (``agents.training.train``) writing its ordinary folder
 under ``<out>/trials/<name>``, so a trial's result is that of the same options run alone (the
 solver is bit-identical for any thread count; torch runs on one thread). Keys of the space are
-``TrainOptions`` fields or ``env_kwargs.<keyword>``; a list is a grid, ``{"uniform": [a, b]}``,
+``TrainOptions`` fields, ``env_kwargs.<keyword>`` or ``hyperparams.<name>`` (an override of the
+algorithm's defaults, as ``train.py --hyperparams``); a list is a grid, ``{"uniform": [a, b]}``,
 ``{"loguniform": [a, b]}``, ``{"randint": [a, b]}`` or ``{"choice": [...]}`` a search space
 sampled ``--samples`` times. The sweep writes ``results.csv``, ``results.json``, a table on
 stdout and ``sweep.png`` comparing the trials. Local Ray uses every core, ``--cpus-per-trial``
@@ -33,6 +35,8 @@ from .training import TrainOptions, parse_options, train
 
 log = logging.getLogger(__name__)
 SAMPLERS = ("uniform", "loguniform", "randint", "choice")
+NESTED = ("env_kwargs", "hyperparams")
+"""Dict-valued ``TrainOptions`` fields, swept entry by entry (``env_kwargs.slope_range``)."""
 COLUMNS = ("guaranteed_velocity", "fraction_of_cma", "converges_regardless", "train_seconds")
 
 
@@ -44,9 +48,10 @@ def _tune_space(grid: dict[str, Any], search: dict[str, Any]) -> dict[str, Any]:
     space: dict[str, Any] = {}
     for key, values in {**grid, **search}.items():
         name = key.split(".", 1)[0]
-        if name not in fields or (name == "env_kwargs") != ("." in key):
+        if name not in fields or (name in NESTED) != ("." in key):
             raise ValueError(
-                f"sweep key {key!r}: use a TrainOptions field {sorted(fields - {'env_kwargs'})} or env_kwargs.<keyword>"
+                f"sweep key {key!r}: use a TrainOptions field {sorted(fields - set(NESTED))}, env_kwargs.<keyword> "
+                "or hyperparams.<name>"
             )
         if key in grid:
             if not isinstance(values, list) or not values:
@@ -64,13 +69,14 @@ def _tune_space(grid: dict[str, Any], search: dict[str, Any]) -> dict[str, Any]:
 
 def trial_options(base: dict[str, Any], config: dict[str, Any], root: Path) -> TrainOptions:
     """The ``TrainOptions`` of one trial: ``base`` with the trial's values, its own folder under ``root``."""
-    values = dict(base, env_kwargs=dict(base.get("env_kwargs", {})))
+    values = dict(base, **{n: dict(base.get(n, {})) for n in NESTED})
     for key, v in config.items():
-        if key.startswith("env_kwargs."):
-            values["env_kwargs"][key.split(".", 1)[1]] = v
+        field_name, _, entry = key.partition(".")
+        if entry:
+            values[field_name][entry] = v
         else:
             values[key] = v
-    name = ",".join(f"{k.removeprefix('env_kwargs.')}={_short(v)}" for k, v in sorted(config.items())) or "base"
+    name = ",".join(f"{k.partition('.')[2] or k}={_short(v)}" for k, v in sorted(config.items())) or "base"
     out = root / "trials" / re.sub(r"[^A-Za-z0-9=,._+-]", "_", name)
     return TrainOptions(**{**values, "out": str(out), "progress_bar": False})
 
@@ -230,7 +236,7 @@ def _plot(path: Path, rows: list[dict[str, Any]], keys: list[str]) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    labels = ["\n".join(f"{k.removeprefix('env_kwargs.')}={_short(row.get(k))}" for k in keys) for row in rows]
+    labels = ["\n".join(f"{k.partition('.')[2] or k}={_short(row.get(k))}" for k in keys) for row in rows]
     v = [1e3 * (row["guaranteed_velocity"] or 0.0) for row in rows]
     colours = ["C0" if row["converges_regardless"] else "C3" for row in rows]
     fig, ax = plt.subplots(figsize=(max(6.0, 0.9 * len(rows) + 2), 4.5), dpi=90)

@@ -64,13 +64,20 @@ class TrainOptions:
     env_kwargs: dict[str, Any] = field(
         default_factory=dict, metadata={"help": "keyword arguments of the env (physics, context ranges, reward mode)"}
     )
+    hyperparams: dict[str, Any] = field(
+        default_factory=dict,
+        metadata={
+            "help": "overrides of --algo's defaults on --env (agents/hyperparams.py), e.g. '{\"ent_coef\": 0.01}'; "
+            "policy_kwargs entries update the default's"
+        },
+    )
 
     def validate(self) -> None:
         """Check every option, the env keywords included (by building the env), before anything is written."""
         if self.env not in gym.registry:
             ids = sorted(i for i in gym.registry if i.startswith("crawler_env/"))
             raise ValueError(f"unknown env {self.env!r}; choose one of {ids}")
-        hyperparams_for(self.env, self.algo)
+        hyperparams_for(self.env, self.algo, self.hyperparams)
         if self.timesteps < 0 or self.n_envs < 1 or self.eval_freq < 1 or self.checkpoint_freq < 1:
             raise ValueError("n_envs, eval_freq and checkpoint_freq must be positive, timesteps >= 0 (0: the env's default)")
         if self.timesteps == 0:  # resolved here, so metrics.json and every baseline see the budget actually spent
@@ -92,15 +99,16 @@ def parse_options(argv: list[str] | None = None, description: str | None = None,
         doc = f.metadata["help"]
         if f.type in ("bool", bool):
             parser.add_argument(flag, action=argparse.BooleanOptionalAction, default=f.default, help=doc)
-        elif f.name == "env_kwargs":
+        elif f.name in ("env_kwargs", "hyperparams"):
             parser.add_argument(flag, type=json.loads, default={}, help=doc + " (JSON object)")
         elif f.name == "algo":
             parser.add_argument(flag, choices=ALGORITHMS, default=f.default, help=doc)
         else:
             parser.add_argument(flag, type=type(f.default), default=f.default, help=doc + " (default: %(default)s)")
     ns = parser.parse_args(argv)
-    if not isinstance(ns.env_kwargs, dict):
-        parser.error("--env-kwargs must be a JSON object")
+    for name in ("env_kwargs", "hyperparams"):
+        if not isinstance(getattr(ns, name), dict):
+            parser.error(f"--{name.replace('_', '-')} must be a JSON object")
     return TrainOptions(**vars(ns))
 
 
@@ -259,7 +267,7 @@ def train_sb3(opts: TrainOptions, out: Path):
         raise FileNotFoundError(f"--resume: no loadable checkpoint listed in {manifest.path}")
     tb = _tensorboard_dir(opts, out)
     if model is None:
-        kwargs = _with_observation_scaling(opts, sb3_kwargs(hyperparams_for(opts.env, opts.algo), venv.action_space.shape[0]))
+        kwargs = _with_observation_scaling(opts, sb3_kwargs(_hyperparams(opts, opts.algo), venv.action_space.shape[0]))
         model = cls("MlpPolicy", venv, seed=opts.seed, verbose=0, tensorboard_log=str(tb) if tb else None, **kwargs)
         state = []
     elif tb:
@@ -289,8 +297,13 @@ def train_sb3(opts: TrainOptions, out: Path):
     return model, curve.points
 
 
+def _hyperparams(opts: TrainOptions, algo: str) -> dict[str, Any]:
+    """``algo``'s hyperparameters in this run: the env's defaults, with ``--hyperparams`` when ``algo`` is ``--algo``."""
+    return hyperparams_for(opts.env, algo, opts.hyperparams if algo == opts.algo else None)
+
+
 def run_baseline(algo: str, opts: TrainOptions):
-    kwargs = hyperparams_for(opts.env, algo)
+    kwargs = _hyperparams(opts, algo)
     cls = CMAESBaseline if algo == "cma" else RandomSearchBaseline
     return cls(opts.env, opts.env_kwargs, opts.seed, **kwargs).learn(opts.timesteps)
 
@@ -413,7 +426,7 @@ def _metrics(opts: TrainOptions, learned: GaitReport, baselines: dict, curve, se
             None if not cma or learned.closed_loop is None else float(np.nanmin(learned.closed_loop.average_velocity)) / cma
         ),
         "hyperparameters": {
-            name: _jsonable(hyperparams_for(opts.env, name)) for name in [opts.algo, *(b for b in baselines if b != opts.algo)]
+            name: _jsonable(_hyperparams(opts, name)) for name in [opts.algo, *(b for b in baselines if b != opts.algo)]
         },
         "baselines": baselines,
         "convergence_check": learned.check.to_dict(),

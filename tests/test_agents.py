@@ -96,6 +96,47 @@ def test_clear_errors_for_unknown_choices(capsys):
         train.parse_args(["--algo", "dqn"])
 
 
+def test_hyperparams_override_reaches_the_model_and_metrics_and_bad_keys_fail_first(tmp_path, capsys):
+    out = tmp_path / "h"
+    opts = train.parse_args(
+        ["--timesteps", "128", "--n-envs", "4", "--no-baselines", "--no-progress-bar", "--no-animation", "--out", str(out)]
+        + ["--context-budget", "0", "--hyperparams", '{"ent_coef": 0.02, "policy_kwargs": {"net_arch": [16]}}']
+    )
+    metrics = train.train(opts)
+    ppo = metrics["hyperparameters"]["ppo"]
+    assert ppo["ent_coef"] == 0.02 and ppo["policy_kwargs"] == {"net_arch": [16], "log_std_init": -0.5}
+    assert metrics["options"]["hyperparams"]["ent_coef"] == 0.02
+    from stable_baselines3 import PPO
+
+    model = PPO.load(out / "model.zip")
+    assert model.ent_coef == 0.02 and model.policy.mlp_extractor.policy_net[0].out_features == 16
+    bad = tmp_path / "bad"
+    assert train.main(["--hyperparams", '{"ent_coeff": 0.1}', "--out", str(bad)]) == 2
+    err = capsys.readouterr().err
+    assert "unknown ppo hyperparameters ['ent_coeff']" in err and "ent_coef" in err
+    assert not bad.exists()
+    with pytest.raises(SystemExit):
+        train.parse_args(["--hyperparams", "[1]"])
+
+
+def test_hyperparams_overrides_only_reach_the_algorithm_run():
+    from agents.training import _hyperparams
+
+    opts = TrainOptions(hyperparams={"ent_coef": 0.5})
+    assert _hyperparams(opts, "ppo")["ent_coef"] == 0.5 and _hyperparams(TrainOptions(), "ppo")["ent_coef"] == 0.0
+    assert _hyperparams(opts, "cma") == {"sigma0": 0.5, "popsize": 16}
+
+
+def test_sweep_keys_reach_env_kwargs_and_hyperparams(tmp_path):
+    from agents.sweep import trial_options
+
+    base = {"hyperparams": {"n_epochs": 5}, "env_kwargs": {"slope_range": [0, 0.1]}}
+    opts = trial_options(base, {"hyperparams.ent_coef": 0.01, "env_kwargs.mass_scale_range": [1, 1.2], "seed": 3}, tmp_path)
+    assert opts.hyperparams == {"n_epochs": 5, "ent_coef": 0.01} and base["hyperparams"] == {"n_epochs": 5}
+    assert opts.env_kwargs == {"slope_range": [0, 0.1], "mass_scale_range": [1, 1.2]} and opts.seed == 3
+    assert Path(opts.out).name == "mass_scale_range=_1,1.2_,ent_coef=0.01,seed=3"
+
+
 def test_resume_continues_from_checkpoint(tmp_path):
     out = tmp_path / "r"
     base = dict(algo="ppo", n_envs=4, out=str(out), eval_freq=128, checkpoint_freq=128, baselines=False, progress_bar=False)
