@@ -23,6 +23,9 @@ import time
 from pathlib import Path
 
 os.environ.setdefault("NUMBA_NUM_THREADS", "1")
+# "this tree" is the script's own tree: from a worktree, an editable install elsewhere would otherwise be
+# imported and measured against the old revision (both sides then the same code but the comparison named wrong)
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 import numpy as np
 
@@ -32,7 +35,7 @@ from crawler_env.body_gaits import BodyGaitSpace
 from crawler_env.gaits import DiscreteGaitSpace
 from crawler_env.sampled import SampledCrawler, stack_sampled
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(ce.__file__).resolve().parent.parent
 LAYERS = [importlib.import_module(f"crawler_env.{name}") for name in ("sampled", "limit_cycle", "solver")]
 NEW_RAW = SampledCrawler.raw
 
@@ -115,6 +118,7 @@ def main() -> None:
     parser.add_argument("--pairs", type=int, default=15)
     parser.add_argument("--work", default="dry2000,strib40,body64")
     args = parser.parse_args()
+    print(f"this tree: {ROOT}")
     old = load_old(args.old)
     batches = workloads(args.work.split(","))
     for name, batch in batches.items():

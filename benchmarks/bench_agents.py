@@ -20,7 +20,7 @@ from pathlib import Path
 from agents.training import TrainOptions, train
 
 
-def main() -> None:
+def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--env", default="crawler_env/DiscreteGait-v0")
     ap.add_argument("--env-kwargs", type=json.loads, default={})
@@ -31,50 +31,51 @@ def main() -> None:
     ap.add_argument("--n-envs", type=int, default=16)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--out", default="runs/bench_agents")
-    args = ap.parse_args()
-    rows = []
-    curves = {}
-    for algo in args.algos:
-        opts = TrainOptions(
-            env=args.env,
-            env_kwargs=args.env_kwargs,
-            context_budget=args.context_budget,
-            algo=algo,
-            timesteps=args.timesteps,
-            n_envs=args.n_envs,
-            seed=args.seed,
-            out=f"{args.out}/{algo}",
-            force=True,
-            progress_bar=False,
-            eval_freq=max(256, args.timesteps // 16),
-            baselines=args.baselines and algo == args.algos[0],
+    return ap.parse_args(argv)
+
+
+def run_algo(args: argparse.Namespace, algo: str, rows: list, curves: dict) -> None:
+    """``train.py``'s pipeline for ``algo`` (with the baselines on the first algorithm): appends
+    (name, velocity m/s, seconds, converges) rows and learning curves."""
+    opts = TrainOptions(
+        env=args.env,
+        env_kwargs=args.env_kwargs,
+        context_budget=args.context_budget,
+        algo=algo,
+        timesteps=args.timesteps,
+        n_envs=args.n_envs,
+        seed=args.seed,
+        out=f"{args.out}/{algo}",
+        force=True,
+        progress_bar=False,
+        eval_freq=max(256, args.timesteps // 16),
+        baselines=args.baselines and algo == args.algos[0],
+    )
+    m = train(opts)
+    if m["contextual"]:
+        c = m["contextual"]
+        print(
+            f"{algo}: held-out contexts (CMA-ES {c['budget']} evaluations each): normalised score mean "
+            f"{c['mean_score']:.3f}, worst {c['worst_score']:.3f}, beats the blind gait everywhere: {c['beats_blind']}"
         )
-        m = train(opts)
-        if m["contextual"]:
-            c = m["contextual"]
-            print(
-                f"{algo}: held-out contexts (CMA-ES {c['budget']} evaluations each): normalised score mean "
-                f"{c['mean_score']:.3f}, worst {c['worst_score']:.3f}, beats the blind gait everywhere: {c['beats_blind']}"
-            )
-        rows.append(
-            (
-                algo,
-                m["learned"]["guaranteed_velocity"],
-                m["timings"]["train_seconds"],
-                m["convergence_check"]["converges_regardless"],
-            )
-        )
-        curves[algo] = m["learning_curve"]
-        for name, b in m["baselines"].items():
-            rows.append((name, b["guaranteed_velocity"], b["seconds"], None))
-            curves[name] = b["curve"]
+    learned = m["learned"]["guaranteed_velocity"]
+    rows.append((algo, learned, m["timings"]["train_seconds"], m["convergence_check"]["converges_regardless"]))
+    curves[algo] = m["learning_curve"]
+    for name, b in m["baselines"].items():
+        rows.append((name, b["guaranteed_velocity"], b["seconds"], None))
+        curves[name] = b["curve"]
+
+
+def print_table(rows: list) -> None:
     cma = next((v for n, v, _, _ in rows if n == "cma"), None)
     print(f"{'algo':<8}{'velocity mm/s':>15}{'of CMA-ES':>11}{'seconds':>9}  converges regardless")
     for name, v, s, ok in rows:
         frac = f"{v / cma:>11.3f}" if cma else f"{'-':>11}"
         print(f"{name:<8}{1e3 * v:>15.3f}{frac}{s:>9.1f}  {'' if ok is None else ok}")
-    Path(args.out).mkdir(parents=True, exist_ok=True)
-    (Path(args.out) / "curves.json").write_text(json.dumps(curves))
+
+
+def plot_curves(curves: dict, out: Path) -> None:
+    """Reward against gait evaluations and against wall time, into ``out/curves.png``."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -90,7 +91,20 @@ def main() -> None:
     ax[1].set(xlabel="wall time (s)")
     ax[0].legend()
     fig.tight_layout()
-    fig.savefig(Path(args.out) / "curves.png")
+    fig.savefig(out / "curves.png")
+
+
+def main(argv: list[str] | None = None) -> None:
+    args = parse_args(argv)
+    rows: list = []
+    curves: dict = {}
+    for algo in args.algos:
+        run_algo(args, algo, rows, curves)
+    print_table(rows)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "curves.json").write_text(json.dumps(curves))
+    plot_curves(curves, out)
 
 
 if __name__ == "__main__":

@@ -58,7 +58,7 @@ def baseline_average_velocity(sampled, g: int, eps: float = 1e-4, max_periods: i
     return vbar, max_periods
 
 
-def main() -> None:
+def parse_args() -> argparse.Namespace:
     ap = argparse.ArgumentParser()
     ap.add_argument("--gaits", type=int, default=2000)
     ap.add_argument("--steps", type=int, default=512)
@@ -66,10 +66,11 @@ def main() -> None:
     ap.add_argument("--baseline-gaits", type=int, default=3)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--repeats", type=int, default=5, help="timed runs; the best CPU time counts")
-    args = ap.parse_args()
-    space = DiscreteGaitSpace()
-    rng = np.random.default_rng(args.seed)
-    actions = rng.uniform(-1, 1, (args.gaits, space.dim))
+    return ap.parse_args()
+
+
+def time_batched(args: argparse.Namespace, space: DiscreteGaitSpace, actions: np.ndarray):
+    """Best-of-``repeats`` CPU and wall time of ``GaitTask.solve``; returns (its result, limit cycles per CPU second)."""
     n = args.steps
     task = GaitTask(space, n_steps=n)
     task.solve(actions[:4])  # compile (cached on disk after the first run)
@@ -91,6 +92,16 @@ def main() -> None:
         f"  wall time on {numba.get_num_threads()} thread(s) (NUMBA_NUM_THREADS): best {min(walls):.3f} s, worst "
         f"{max(walls):.3f} s: {args.gaits / min(walls):.0f} limit cycles/s"
     )
+    return res, ours
+
+
+def main() -> None:
+    args = parse_args()
+    space = DiscreteGaitSpace()
+    rng = np.random.default_rng(args.seed)
+    actions = rng.uniform(-1, 1, (args.gaits, space.dim))
+    n = args.steps
+    res, ours = time_batched(args, space, actions)
     m = args.accuracy_gaits
     if m:
         ref = GaitTask(space, n_steps=2**14).solve(actions[:m], strict=True).velocity_low
