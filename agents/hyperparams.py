@@ -70,11 +70,12 @@ HYPERPARAMS: dict[str, dict[str, dict[str, Any]]] = {
 
 
 def hyperparams_for(env_id: str, algo: str, overrides: dict[str, Any] | None = None) -> dict[str, Any]:
-    """A copy of the defaults of ``algo`` on ``env_id``, with ``overrides`` (train.py's ``--hyperparams``)
-    replacing keys; a ``policy_kwargs`` override updates the default's entries instead of replacing them all.
+    """A copy of the defaults of ``algo`` on ``env_id``, with ``overrides`` (train.py's ``--hyperparams``,
+    whose names ``TrainOptions.validate`` checks) replacing keys; a ``policy_kwargs`` override updates the
+    default's entries instead of replacing them all.
 
     Raises:
-        ValueError: listing the valid choices for an unknown env id, algorithm or hyperparameter.
+        ValueError: listing the valid choices for an unknown env id or algorithm.
     """
     if env_id not in HYPERPARAMS:
         raise ValueError(f"unknown env {env_id!r}; choose one of {sorted(HYPERPARAMS)}")
@@ -84,34 +85,10 @@ def hyperparams_for(env_id: str, algo: str, overrides: dict[str, Any] | None = N
 
     out = copy.deepcopy(HYPERPARAMS[env_id][algo])
     overrides = copy.deepcopy(overrides or {})
-    unknown = sorted(set(overrides) - set(accepted_hyperparams(algo)))
-    if unknown:
-        raise ValueError(f"unknown {algo} hyperparameters {unknown}; choose among {sorted(accepted_hyperparams(algo))}")
     if isinstance(overrides.get("policy_kwargs"), dict):
         overrides["policy_kwargs"] = {**out.get("policy_kwargs", {}), **overrides["policy_kwargs"]}
     out.update(overrides)
     return out
-
-
-def accepted_hyperparams(algo: str) -> tuple[str, ...]:
-    """The keys ``algo``'s hyperparameters may have: its constructor's keywords (SB3's, or the baseline's
-    own fields), and for SAC and TD3 the zoo's ``noise_type``/``noise_std``; not those ``train.py`` sets itself."""
-    import inspect
-
-    if algo in SB3_ALGORITHMS:
-        import stable_baselines3 as sb3
-
-        cls = {"ppo": sb3.PPO, "sac": sb3.SAC, "td3": sb3.TD3}[algo]
-        own = {"policy", "env", "seed", "verbose", "tensorboard_log", "device", "_init_setup_model"}
-        names = [n for n in inspect.signature(cls.__init__).parameters if n not in own and n != "self"]
-        return (*names, "noise_type", "noise_std") if algo != "ppo" else tuple(names)
-    from dataclasses import fields
-
-    from .baselines import CMAESBaseline, RandomSearchBaseline, _Baseline
-
-    cls = CMAESBaseline if algo == "cma" else RandomSearchBaseline
-    shared = {f.name for f in fields(_Baseline)}
-    return tuple(f.name for f in fields(cls) if f.name not in shared)
 
 
 SCHEDULED = ("learning_rate", "clip_range")

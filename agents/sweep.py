@@ -31,12 +31,10 @@ from pathlib import Path
 from typing import Any
 
 from .outputs import write_json, write_text
-from .training import TrainOptions, parse_options, train
+from .training import JSON_OPTIONS, TrainOptions, parse_options, train
 
 log = logging.getLogger(__name__)
 SAMPLERS = ("uniform", "loguniform", "randint", "choice")
-NESTED = ("env_kwargs", "hyperparams")
-"""Dict-valued ``TrainOptions`` fields, swept entry by entry (``env_kwargs.slope_range``)."""
 COLUMNS = ("guaranteed_velocity", "fraction_of_cma", "converges_regardless", "train_seconds")
 
 
@@ -48,9 +46,9 @@ def _tune_space(grid: dict[str, Any], search: dict[str, Any]) -> dict[str, Any]:
     space: dict[str, Any] = {}
     for key, values in {**grid, **search}.items():
         name = key.split(".", 1)[0]
-        if name not in fields or (name in NESTED) != ("." in key):
+        if name not in fields or (name in JSON_OPTIONS) != ("." in key):
             raise ValueError(
-                f"sweep key {key!r}: use a TrainOptions field {sorted(fields - set(NESTED))}, env_kwargs.<keyword> "
+                f"sweep key {key!r}: use a TrainOptions field {sorted(fields - set(JSON_OPTIONS))}, env_kwargs.<keyword> "
                 "or hyperparams.<name>"
             )
         if key in grid:
@@ -69,16 +67,21 @@ def _tune_space(grid: dict[str, Any], search: dict[str, Any]) -> dict[str, Any]:
 
 def trial_options(base: dict[str, Any], config: dict[str, Any], root: Path) -> TrainOptions:
     """The ``TrainOptions`` of one trial: ``base`` with the trial's values, its own folder under ``root``."""
-    values = dict(base, **{n: dict(base.get(n, {})) for n in NESTED})
+    values = dict(base, **{n: dict(base.get(n, {})) for n in JSON_OPTIONS})
     for key, v in config.items():
         field_name, _, entry = key.partition(".")
         if entry:
             values[field_name][entry] = v
         else:
             values[key] = v
-    name = ",".join(f"{k.partition('.')[2] or k}={_short(v)}" for k, v in sorted(config.items())) or "base"
+    name = ",".join(f"{_label(k)}={_short(v)}" for k, v in sorted(config.items())) or "base"
     out = root / "trials" / re.sub(r"[^A-Za-z0-9=,._+-]", "_", name)
     return TrainOptions(**{**values, "out": str(out), "progress_bar": False})
+
+
+def _label(key: str) -> str:
+    """A sweep key as trial names and plots show it: ``env_kwargs.slope_range`` as ``slope_range``."""
+    return key.partition(".")[2] or key
 
 
 def _short(v: Any) -> str:
@@ -236,7 +239,7 @@ def _plot(path: Path, rows: list[dict[str, Any]], keys: list[str]) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    labels = ["\n".join(f"{k.partition('.')[2] or k}={_short(row.get(k))}" for k in keys) for row in rows]
+    labels = ["\n".join(f"{_label(k)}={_short(row.get(k))}" for k in keys) for row in rows]
     v = [1e3 * (row["guaranteed_velocity"] or 0.0) for row in rows]
     colours = ["C0" if row["converges_regardless"] else "C3" for row in rows]
     fig, ax = plt.subplots(figsize=(max(6.0, 0.9 * len(rows) + 2), 4.5), dpi=90)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import contextlib
 import importlib.util
+import inspect
 import json
 import logging
 import platform
@@ -18,16 +19,18 @@ import numpy as np
 
 import crawler_env
 
-from .baselines import CMAESBaseline, RandomSearchBaseline
+from .baselines import CMAESBaseline, RandomSearchBaseline, _Baseline
 from .contexts import closed_loop_from_rest
 from .evaluation import GaitReport, evaluate_gait
 from .gait_file import gait_record
-from .hyperparams import ALGORITHMS, RUN_DEFAULTS, default_timesteps, hyperparams_for, sb3_kwargs
+from .hyperparams import ALGORITHMS, RUN_DEFAULTS, SB3_ALGORITHMS, default_timesteps, hyperparams_for, sb3_kwargs
 from .outputs import CheckpointManifest, atomic_path, json_text, write_json
 from .vec_env import make_sb3_env
 
 log = logging.getLogger(__name__)
-SB3_ALGOS = ("ppo", "sac", "td3")
+SB3_ALGOS = SB3_ALGORITHMS
+JSON_OPTIONS = ("env_kwargs", "hyperparams")
+"""``TrainOptions`` fields that are JSON objects on the command line (and swept entry by entry)."""
 
 
 @dataclass
@@ -77,7 +80,11 @@ class TrainOptions:
         if self.env not in gym.registry:
             ids = sorted(i for i in gym.registry if i.startswith("crawler_env/"))
             raise ValueError(f"unknown env {self.env!r}; choose one of {ids}")
-        hyperparams_for(self.env, self.algo, self.hyperparams)
+        hyperparams_for(self.env, self.algo)
+        accepted = accepted_hyperparams(self.algo)
+        unknown = sorted(set(self.hyperparams) - set(accepted))
+        if unknown:
+            raise ValueError(f"unknown {self.algo} hyperparameters {unknown}; choose among {sorted(accepted)}")
         if self.timesteps < 0 or self.n_envs < 1 or self.eval_freq < 1 or self.checkpoint_freq < 1:
             raise ValueError("n_envs, eval_freq and checkpoint_freq must be positive, timesteps >= 0 (0: the env's default)")
         if self.timesteps == 0:  # resolved here, so metrics.json and every baseline see the budget actually spent
@@ -99,14 +106,14 @@ def parse_options(argv: list[str] | None = None, description: str | None = None,
         doc = f.metadata["help"]
         if f.type in ("bool", bool):
             parser.add_argument(flag, action=argparse.BooleanOptionalAction, default=f.default, help=doc)
-        elif f.name in ("env_kwargs", "hyperparams"):
+        elif f.name in JSON_OPTIONS:
             parser.add_argument(flag, type=json.loads, default={}, help=doc + " (JSON object)")
         elif f.name == "algo":
             parser.add_argument(flag, choices=ALGORITHMS, default=f.default, help=doc)
         else:
             parser.add_argument(flag, type=type(f.default), default=f.default, help=doc + " (default: %(default)s)")
     ns = parser.parse_args(argv)
-    for name in ("env_kwargs", "hyperparams"):
+    for name in JSON_OPTIONS:
         if not isinstance(getattr(ns, name), dict):
             parser.error(f"--{name.replace('_', '-')} must be a JSON object")
     return TrainOptions(**vars(ns))
@@ -205,10 +212,26 @@ class _Curve:
         self.callback = Cb()
 
 
-def _sb3_class(algo: str):
+def algorithm_class(algo: str) -> type:
+    """The class that runs ``algo``: stable-baselines3's, or the baseline's."""
+    if algo not in SB3_ALGOS:
+        return CMAESBaseline if algo == "cma" else RandomSearchBaseline
     import stable_baselines3 as sb3
 
     return {"ppo": sb3.PPO, "sac": sb3.SAC, "td3": sb3.TD3}[algo]
+
+
+def accepted_hyperparams(algo: str) -> tuple[str, ...]:
+    """The names ``algo``'s hyperparameters may have: its class's keywords (SB3's constructor's, or the
+    baseline's own fields) but those ``train.py`` sets itself, and for SAC and TD3 the zoo's
+    ``noise_type``/``noise_std``."""
+    cls = algorithm_class(algo)
+    if algo not in SB3_ALGOS:
+        shared = {f.name for f in fields(_Baseline)}
+        return tuple(f.name for f in fields(cls) if f.name not in shared)
+    own = {"self", "policy", "env", "seed", "verbose", "tensorboard_log", "device", "_init_setup_model"}
+    names = tuple(n for n in inspect.signature(cls.__init__).parameters if n not in own)
+    return names if algo == "ppo" else (*names, "noise_type", "noise_std")
 
 
 def _load_checkpoint(cls, manifest: CheckpointManifest, venv, seed: int):
@@ -258,7 +281,7 @@ def train_sb3(opts: TrainOptions, out: Path):
     # the policy nets are tiny: torch on one thread leaves the cores to the batched gait solves
     # (numba's threads), instead of the two pools fighting over them
     torch.set_num_threads(1)
-    cls = _sb3_class(opts.algo)
+    cls = algorithm_class(opts.algo)
     venv = make_sb3_env(opts.env, opts.n_envs, opts.seed, opts.env_kwargs)
     manifest = CheckpointManifest(out / "checkpoints")
     state = json.loads((out / "curve.json").read_text()) if opts.resume and (out / "curve.json").exists() else []
@@ -304,7 +327,7 @@ def _hyperparams(opts: TrainOptions, algo: str) -> dict[str, Any]:
 
 def run_baseline(algo: str, opts: TrainOptions):
     kwargs = _hyperparams(opts, algo)
-    cls = CMAESBaseline if algo == "cma" else RandomSearchBaseline
+    cls = algorithm_class(algo)
     return cls(opts.env, opts.env_kwargs, opts.seed, **kwargs).learn(opts.timesteps)
 
 
