@@ -68,6 +68,9 @@ def main() -> None:
 
     def raw():
         for s in sampled:
+            # a batch keeps its bounds once computed: drop them, so the solve includes them as the env's does
+            for cached in ("_summary", "_raw", "_paths"):
+                s.__dict__.pop(cached, None)
             ce.limit_cycles(s, task.n_steps, task.tol, from_rest=False, strict=False)
 
     gaits = args.steps * n

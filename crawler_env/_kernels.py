@@ -232,12 +232,25 @@ STATUS_OK = 0
 STATUS_EVENTS = 1  # more events in one step than breakpoints: cannot happen in exact arithmetic
 STATUS_PERIODS = 2  # a bounded search ran out of periods
 
+# Constants a compiled helper receives as arguments are numpy scalars, not Python literals: numba types a
+# literal argument by its value (``Literal[int](1)``) and compiles the helper once more for each value it
+# meets (a dry chain's first solve compiled eight versions of ``_coeffs`` and two of ``_run``, ``_periods``,
+# ``_search_edge``, ``_poincare_map``, ``_holds``, ``_arrive`` and ``_bound``: a fifth of its cold start); a
+# numpy scalar is a plain int64 or bool, so each helper compiles once, and LLVM still folds the constant
+# where it inlines the call.
+_PLUS = np.int64(1)  # a side: slipping forward (also: one period)
+_MINUS = np.int64(-1)  # slipping backward
+_NO_POINT = np.int64(-1)  # no breakpoint at zero slip
+_NO_SIDE = np.int64(0)
+_TRUE = np.bool_(True)
+_FALSE = np.bool_(False)
+
 _INF = np.inf
 
 # events of a step besides breakpoints (numbered 0 ... : contacts, ramp breakpoints, Stribeck knots)
-EV_END = -1  # the step's end
-EV_RELEASE_FORWARD = -2  # a stuck contact's friction stops holding it: it slips forward
-EV_RELEASE_BACKWARD = -3  # ... backward
+EV_END = np.int64(-1)  # the step's end (numpy scalars, as _PLUS: an event passed on is an int64, not a literal)
+EV_RELEASE_FORWARD = np.int64(-2)  # a stuck contact's friction stops holding it: it slips forward
+EV_RELEASE_BACKWARD = np.int64(-3)  # ... backward
 
 TABLE = """Columns of a table row (step k), for P point contacts and R ramp cells:
     [9i, 9i + 9)      contact i: w at the step start, its slope over the step, w at the step end,
@@ -988,6 +1001,8 @@ def _coeffs(v, s, k, table, P, R, z1, s1, z2, s2, general):
 def _G(v, s, k, table, P, R, z1, s1, z2, s2, S, vdot, general):
     """G near (v, s) as ``_coeffs``, Stribeck terms included (while no Stribeck slip leaves its table
     cell). ``S``: the Stribeck data (``_run``); ``vdot``: see ``_psi_terms``."""
+    # int64 whatever the caller passes (a literal -1 there would compile another _coeffs: see _PLUS)
+    z1, s1, z2, s2 = np.int64(z1), np.int64(s1), np.int64(z2), np.int64(s2)
     A, beta, b = _coeffs(v, s, k, table, P, R, z1, s1, z2, s2, general)
     if S is not None:
         return _psi_terms(v, s, k, table, P, R, z1, s1, z2, s2, S, vdot, A, beta, b)
@@ -1131,8 +1146,8 @@ def _sticks(k, table, P, R, c, gp, gm, sig):
 def _holds(v, s, k, table, P, R, c, j, sj, S, general):
     """Whether breakpoint c can stick at (v, s) (breakpoint j, also at zero slip, on side sj)."""
     _, sig, _ = _line(k, table, P, c)
-    Ap, _, bp = _G(v, s, k, table, P, R, c, 1, j, sj, S, -sig, general)
-    Am, _, bm = _G(v, s, k, table, P, R, c, -1, j, sj, S, -sig, general)
+    Ap, _, bp = _G(v, s, k, table, P, R, c, _PLUS, j, sj, S, -sig, general)
+    Am, _, bm = _G(v, s, k, table, P, R, c, _MINUS, j, sj, S, -sig, general)
     return _sticks(k, table, P, R, c, Ap - bp * v, Am - bm * v, sig)
 
 
@@ -1146,7 +1161,7 @@ def _start_hit(v, k, table, P, R, vtol, general):
             return i
     if general is None or R == 0:
         return -1
-    J = _ramp_interval(v, k, table, P, R, -1, 0, -1, 0)
+    J = _ramp_interval(v, k, table, P, R, _NO_POINT, _NO_SIDE, _NO_POINT, _NO_SIDE)
     best = -1
     gap = vtol
     for j in (J - 1, J):
@@ -1193,7 +1208,7 @@ def _step(v, k, kp, table, P, R, c, S, max_events, general):
         jump = table[k, o + _W0] - table[kp, o + _W1]
         vc = -table[k, o + _W0]
         small = (jump if jump > 0.0 else -jump) <= h * table[k, _col(P, R, _GMAX)] and table[k, _col(P, R, _KINK)] == 0.0
-        if small and _holds(vc, 0.0, k, table, P, R, c, -1, 0, S, general):
+        if small and _holds(vc, 0.0, k, table, P, R, c, _NO_POINT, _NO_SIDE, S, general):
             stuck = c
             v = vc
             d = 0.0
@@ -1203,7 +1218,7 @@ def _step(v, k, kp, table, P, R, c, S, max_events, general):
         q = _start_hit(v, k, table, P, R, vtol, general)
         if q >= 0:
             v = -_line(k, table, P, q)[0]
-            s1, _ = _arrive(v, 0.0, k, table, P, R, q, S, general)
+            s1, _ = _arrive(v, 0.0, k, table, P, R, np.int64(q), S, general)  # int64: see _G
             if s1 == 0:
                 stuck = q
                 d = 0.0
@@ -1212,8 +1227,8 @@ def _step(v, k, kp, table, P, R, c, S, max_events, general):
     for _ in range(max_events):
         if stuck >= 0:
             w0c, sc, w1c = _line(k, table, P, stuck)
-            Ap, bep, bp = _G(v, s, k, table, P, R, stuck, 1, z2, s2, S, -sc, general)
-            Am, bem, bm = _G(v, s, k, table, P, R, stuck, -1, z2, s2, S, -sc, general)
+            Ap, bep, bp = _G(v, s, k, table, P, R, stuck, _PLUS, z2, s2, S, -sc, general)
+            Am, bem, bm = _G(v, s, k, table, P, R, stuck, _MINUS, z2, s2, S, -sc, general)
             gp = Ap - bp * v
             gm = Am - bm * v
             r = -sc
@@ -1243,7 +1258,7 @@ def _step(v, k, kp, table, P, R, c, S, max_events, general):
             if general is not None and sc != 0.0 and R > 0:
                 # v = -w_c(t) moves one way: the next ramp breakpoint ahead of it
                 up = 1 if -sc > 0.0 else -1
-                j = _ramp_interval(v, k, table, P, R, -1, up, z2, s2) - (0 if up > 0 else 1)
+                j = _ramp_interval(v, k, table, P, R, _NO_POINT, np.int64(up), np.int64(z2), np.int64(s2)) - (0 if up > 0 else 1)
                 if 0 <= j < int(table[k, _col(P, R, _NRAMP)]) and P + j != z2:
                     t = (v - table[k, _ramp_u(P, j)]) / sc
                     if 0.0 < t < t_ev:
@@ -1313,7 +1328,7 @@ def _step(v, k, kp, table, P, R, c, S, max_events, general):
                 t_ev, ev = t, i
         if general is not None and R > 0:
             # the ramp breakpoints stand still over the step: v meets the nearest one below or above first
-            J = _ramp_interval(v, k, table, P, R, z1, s1, z2, s2)
+            J = _ramp_interval(v, k, table, P, R, np.int64(z1), np.int64(s1), np.int64(z2), np.int64(s2))  # see _G
             for j in (J - 1, J):
                 if 0 <= j < int(table[k, _col(P, R, _NRAMP)]):
                     q = P + j
@@ -1377,12 +1392,12 @@ def _arrive(v, s, k, table, P, R, q, S, general):
     """At breakpoint q's zero-slip velocity v at time s: the side the motion leaves to (+1, -1), or 0
     when it sticks (G jumps across -w_q' there and the friction holds it), and the slip rate after."""
     _, sig, _ = _line(k, table, P, q)
-    Ap, _, bp = _G(v, s, k, table, P, R, q, 1, -1, 0, S, np.nan, general)
+    Ap, _, bp = _G(v, s, k, table, P, R, q, _PLUS, _NO_POINT, _NO_SIDE, S, np.nan, general)
     gp = Ap - bp * v
     atol = table[k, _col(P, R, _ATOL)]
     if gp + sig > atol:  # clearly forward: it cannot stick
         return 1, gp + sig
-    Am, _, bm = _G(v, s, k, table, P, R, q, -1, -1, 0, S, np.nan, general)
+    Am, _, bm = _G(v, s, k, table, P, R, q, _MINUS, _NO_POINT, _NO_SIDE, S, np.nan, general)
     gm = Am - bm * v
     if gm + sig < -atol:
         return -1, gm + sig
@@ -1395,9 +1410,9 @@ def _arrive(v, s, k, table, P, R, q, S, general):
     return 1, 0.0  # G + sig = 0 on both sides: it moves with its breakpoint
 
 
-MODE_PLAIN = 0
-MODE_RECORD = 1  # keep every step's (v end, displacement, dv1/dv) in rec
-MODE_JOIN = 2  # record, and stop once the state equals the recorded one at a step end
+MODE_PLAIN = np.int64(0)  # numpy scalars, as ``_PLUS``: one compiled ``_run`` for every mode
+MODE_RECORD = np.int64(1)  # keep every step's (v end, displacement, dv1/dv) in rec
+MODE_JOIN = np.int64(2)  # record, and stop once the state equals the recorded one at a step end
 
 
 @njit(cache=True)
@@ -1500,7 +1515,7 @@ def period_map_batch(gait, v0, tables):
     st = np.zeros(m, dtype=np.int64)
     none = np.empty((3, 0))
     for j in range(m):
-        vT[j], dx[j], dv[j], st[j] = _run(v0[j], 1, gait_of(tables, gait[j]), none, MODE_PLAIN)
+        vT[j], dx[j], dv[j], st[j] = _run(v0[j], _PLUS, gait_of(tables, gait[j]), none, MODE_PLAIN)
     return vT, dx, dv, st
 
 
@@ -1511,7 +1526,7 @@ def _jump(v, vT, d, frac, gait, none):
     a jump that would cross the fixed point is not taken (the orbit goes on to vT) and halves frac."""
     g = vT - v
     jump = v + frac * g / (1.0 - d)
-    vJ, _, _, st = _run(jump, 1, gait, none, MODE_PLAIN)
+    vJ, _, _, st = _run(jump, _PLUS, gait, none, MODE_PLAIN)
     if (vJ - jump) * g > 0.0:
         return jump, frac, st
     return vT, frac * 0.5, st
@@ -1557,7 +1572,7 @@ def _orbit(j, v, search, gait, out, none):
     g_prev = 0.0
     frac = 0.9 if search.accelerate else 0.0  # the share of the predicted way a jump takes; halved when one overshoots
     for p in range(1, search.max_periods + 1):
-        vT, dx, d, st = _run(v, 1, gait, none, MODE_PLAIN)
+        vT, dx, d, st = _run(v, _PLUS, gait, none, MODE_PLAIN)
         if st != STATUS_OK:
             return st
         g = vT - v
@@ -1609,7 +1624,7 @@ def trajectory(v, periods, gait):
 @njit(cache=True, error_model="numpy")
 def _poincare_map(v, gait, rec, joined):
     """Poincare map inside a search: joins the previous evaluation's motion (``rec``) when it can."""
-    return _run(v, 1, gait, rec, MODE_JOIN if joined else MODE_RECORD)
+    return _run(v, _PLUS, gait, rec, MODE_JOIN if joined else MODE_RECORD)
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -1636,11 +1651,11 @@ def _search_edge(lo, hi, want_low, search, gait, rec):
             return 0.5 * (lo + hi), used, STATUS_PERIODS
         cand = 0.5 * (lo + hi)
         if newton:
-            vT, _, d, _ = _poincare_map(out, gait, rec, True)
+            vT, _, d, _ = _poincare_map(out, gait, rec, _TRUE)
             used += 1
             if d < 1.0 and lo < out + (vT - out) / (1.0 - d) < hi:
                 cand = out + (vT - out) / (1.0 - d)
-        vT, _, _, _ = _poincare_map(cand, gait, rec, True)
+        vT, _, _, _ = _poincare_map(cand, gait, rec, _TRUE)
         used += 1
         if _outside(vT - cand, search.g_tol, want_low):
             lo, hi = (cand, hi) if want_low else (lo, cand)
@@ -1650,7 +1665,7 @@ def _search_edge(lo, hi, want_low, search, gait, rec):
             # probe just beyond the proposal: closes the bracket when the proposal was exact
             pr = cand - probe if want_low else cand + probe
             if lo < pr < hi:
-                vT, _, _, _ = _poincare_map(pr, gait, rec, True)
+                vT, _, _, _ = _poincare_map(pr, gait, rec, _TRUE)
                 used += 1
                 if _outside(vT - pr, search.g_tol, want_low):
                     lo, hi = (pr, hi) if want_low else (lo, pr)
@@ -1697,17 +1712,17 @@ def monotone_attractor(v_start, v_lo, v_hi, search, gait, rec):
     if st != STATUS_OK:
         return Attractor(np.nan, np.nan, np.nan, np.nan, np.nan, np.inf, used, st)
     eps = 0.5 * search.width_tol
-    vm, _, _, _ = _poincare_map(root - eps, gait, rec, True)
-    vp, _, _, _ = _poincare_map(root + eps, gait, rec, True)
+    vm, _, _, _ = _poincare_map(root - eps, gait, rec, _TRUE)
+    vp, _, _, _ = _poincare_map(root + eps, gait, rec, _TRUE)
     used += 2
     below = vm - (root - eps) > search.g_tol  # g > 0 just below the root: alpha is the root
     above = vp - (root + eps) < -search.g_tol
     if below and above:
         return Attractor(root, root, dx_root, dx_root, d_root, res, used, STATUS_OK)
-    alpha, ua, sa = (root, 0, STATUS_OK) if below else _search_edge(lo, root - eps, True, search, gait, rec)
-    beta, ub, sb = (root, 0, STATUS_OK) if above else _search_edge(root + eps, hi, False, search, gait, rec)
-    va, dxa, da, _ = _poincare_map(alpha, gait, rec, True)
-    vb, dxb, _, _ = _poincare_map(beta, gait, rec, True)
+    alpha, ua, sa = (root, 0, STATUS_OK) if below else _search_edge(lo, root - eps, _TRUE, search, gait, rec)
+    beta, ub, sb = (root, 0, STATUS_OK) if above else _search_edge(root + eps, hi, _FALSE, search, gait, rec)
+    va, dxa, da, _ = _poincare_map(alpha, gait, rec, _TRUE)
+    vb, dxb, _, _ = _poincare_map(beta, gait, rec, _TRUE)
     res = abs(va - alpha) if abs(va - alpha) > abs(vb - beta) else abs(vb - beta)
     return Attractor(alpha, beta, dxa, dxb, da, res, used + ua + ub + 2, sa if sa != STATUS_OK else sb)
 
@@ -1771,8 +1786,8 @@ def _psi_sups(sign, psi, P):
         for i in range(P):
             n = psn[i]
             if n > 0:
-                far[i] = _psi_sup(sign, True, psu[i], psv[i], n)
-                near[i] = _psi_sup(sign, False, psu[i], psv[i], n)
+                far[i] = _psi_sup(sign, _TRUE, psu[i], psv[i], n)
+                near[i] = _psi_sup(sign, _FALSE, psu[i], psv[i], n)
                 for x in (abs(psu[i, 0]), abs(psu[i, n - 1])):
                     reach = x if x > reach else reach
     return far, near, reach
@@ -1849,8 +1864,8 @@ def _summary_block(first, last, raw, out):
                 for k in range(N):
                     stribeck = stribeck or ps[g, k, i] != 0.0
         psi = _if_stribeck(raw.stribeck, (psu[g], psv[g], psn[g]))
-        up, fp = _bound(1, hs[g], M[g], peak, B[g], mup[g], cp[g], rmp[g], ps[g], psi)
-        down, fm = _bound(-1, hs[g], M[g], peak, B[g], mum[g], cm[g], rmm[g], ps[g], psi)
+        up, fp = _bound(_PLUS, hs[g], M[g], peak, B[g], mup[g], cp[g], rmp[g], ps[g], psi)
+        down, fm = _bound(_MINUS, hs[g], M[g], peak, B[g], mum[g], cm[g], rmm[g], ps[g], psi)
         out.v_plus[g] = up
         out.v_minus[g] = -down
         out.far_force[g, 0] = fp * M[g] / T[g]

@@ -150,7 +150,9 @@ class BodyGaitSpace:
             check_attractor=check_attractor,
         )
 
-    def sample(self, actions: np.ndarray, context: np.ndarray | None = None, n_steps: int = DEFAULT_STEPS) -> SampledCrawler:
+    def sample(
+        self, actions: np.ndarray, context: np.ndarray | None = None, n_steps: int = DEFAULT_STEPS, validate: bool = True
+    ) -> SampledCrawler:
         """The batch of bodies of these actions as solver arrays, all at once through the models' own
         body sampler (``models.sample_bodies``, as ``ContinuousCrawler.sample``); no crawler is built or
         re-checked, and a body without attractor is reported by the solver per gait.
@@ -158,12 +160,17 @@ class BodyGaitSpace:
         Args:
             actions: shape (B, 4) or (4,).
             context: per gait ``[slope, friction_scale, mass_scale]``, shape (B, 3) or (3,).
+            validate: False for actions (B, 4), contexts (B, 3) and ``n_steps`` already checked
+                (``check_actions``, ``validation.contexts``), as ``GaitTask`` passes them.
         """
-        a = self.check_actions(actions)
+        a = self.check_actions(actions) if validate else actions
         B = a.shape[0]
-        ctx = check.contexts(np.array([0.0, 1.0, 1.0]) if context is None else context, B)
+        if validate:
+            ctx = check.contexts(np.array([0.0, 1.0, 1.0]) if context is None else context, B)
+            n = check.count("n_steps", n_steps, 4, 1 << 20)
+        else:
+            ctx, n = context, n_steps
         slope, fscale, mscale = ctx[:, 0], ctx[:, 1], ctx[:, 2]
-        n = check.count("n_steps", n_steps, 4, 1 << 20)
         body = self.decode(a, n)
         dxi = np.full(self.cells, self.length / self.cells)
         rho = self.density * mscale

@@ -393,17 +393,24 @@ class DiscreteGaitSpace:
             raise ValueError(f"coefficients must fill d = {self.dim} entries within [-1, 1]")
         return a
 
-    def sample(self, actions: np.ndarray, context: np.ndarray | None = None, n_steps: int = DEFAULT_STEPS) -> SampledCrawler:
+    def sample(
+        self, actions: np.ndarray, context: np.ndarray | None = None, n_steps: int = DEFAULT_STEPS, validate: bool = True
+    ) -> SampledCrawler:
         """The batch of crawlers of these actions, ready for the solver.
 
         Args:
             actions: shape (B, d) or (d,).
             context: per gait ``[slope, friction_scale, mass_scale]``, shape (B, 3) or (3,).
+            validate: False for actions (B, d), contexts (B, 3) and ``n_steps`` already checked
+                (``check_actions``, ``validation.contexts``), as ``GaitTask`` passes them.
         """
-        a = self.check_actions(actions)
+        a = self.check_actions(actions) if validate else actions
         B = a.shape[0]
-        n_steps = check.count("n_steps", n_steps, 4, MAX_STEPS)
-        ctx = check.contexts(Context().as_array() if context is None else context, B)
+        if validate:
+            n_steps = check.count("n_steps", n_steps, 4, MAX_STEPS)
+            ctx = check.contexts(Context().as_array() if context is None else context, B)
+        else:
+            ctx = context
         slope, fscale, mscale = ctx[:, 0], ctx[:, 1], ctx[:, 2]
         n = self.n_masses
         with np.errstate(over="ignore", invalid="ignore"):  # an overflow raises below, with the reason
@@ -415,8 +422,10 @@ class DiscreteGaitSpace:
         lc, gc = self._split(a)
         out = _ChainArrays(*(np.empty((B, n_steps + k, n)) for k in (1, 0, 0, 0)))
         run_blocks(_sample_block, B, ((lc, gc), chains, out), min_rows=8)
-        # the inputs are checked, so the arrays are valid by construction but for float64 overflow
-        if not all(check.all_finite(x) for x in (*out, load, M)):
+        # the inputs are checked, so the arrays are valid by construction but for float64 overflow: of the
+        # per-gait forces (mu = force * grip, grips in [grip_min, 1]), loads and masses, or of the slip
+        # offsets w = dz / h (z, bounded link lengths, cannot overflow)
+        if not all(check.all_finite(x) for x in (out.w, chains.mu_plus, chains.mu_minus, load, M)):
             raise ValueError(
                 "the gaits' forces or slip offsets overflow float64: mass, mass_scale, friction_scale, the "
                 "friction coefficients or the period are too extreme"

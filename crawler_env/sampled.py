@@ -125,7 +125,11 @@ class SampledCrawler:
     def raw(self) -> K.Raw:
         """The arrays the compiled kernels read, by name (``_kernels.Raw``), with the batch's path markers
         (``_paths``: None where the batch cannot need the Stribeck or the general path, which the
-        kernels then neither run nor compile)."""
+        kernels then neither run nor compile). Built once per batch (its bounds and its search both read it)."""
+        return self._raw
+
+    @cached_property
+    def _raw(self) -> K.Raw:
         markers = self._paths
         arrays = {name: getattr(self, name) for name in K.Raw._fields if name not in markers}
         return K.Raw(**arrays, **markers)

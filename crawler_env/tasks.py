@@ -68,8 +68,12 @@ class GaitSpace(Protocol):
         """The schedules of each action on the solver grid (for reports, ``to_dict`` for JSON)."""
         ...
 
-    def sample(self, actions: np.ndarray, context: np.ndarray | None = None, n_steps: int = DEFAULT_STEPS) -> SampledCrawler:
-        """The crawlers of these actions in these contexts as one solver batch."""
+    def sample(
+        self, actions: np.ndarray, context: np.ndarray | None = None, n_steps: int = DEFAULT_STEPS, validate: bool = True
+    ) -> SampledCrawler:
+        """The crawlers of these actions in these contexts as one solver batch. ``validate=False``: the
+        actions (B, dim), contexts (B, 3) and ``n_steps`` are already checked (``check_actions``,
+        ``GaitTask.contexts``), so they are used as they are."""
         ...
 
     def actuation_cost(self, actions: np.ndarray, n_steps: int = DEFAULT_STEPS) -> np.ndarray:
@@ -303,15 +307,23 @@ class GaitTask:
         parts = []
         for i in range(0, a.shape[0], CHUNK):
             acts, ctxs = a[i : i + CHUNK], ctx[i : i + CHUNK]
-            resample = lambda g, n, acts=acts, ctxs=ctxs: self.space.sample(acts[g], ctxs[g], n)  # noqa: E731
-            sampled = self.space.sample(acts, ctxs, self.n_steps)
+            resample = lambda g, n, acts=acts, ctxs=ctxs: self.space.sample(acts[g : g + 1], ctxs[g : g + 1], n, False)  # noqa: E731
+            sampled = self.space.sample(acts, ctxs, self.n_steps, validate=False)
             parts.append(limit_cycles(sampled, self.n_steps, tol, False, from_rest, resample, strict))
         return LimitCycleBatch.concatenate(parts) if parts else LimitCycleBatch.empty()
 
-    def evaluate(self, actions: np.ndarray, contexts: np.ndarray | None = None) -> TaskResult:
-        """Every reward term of these gaits (one batched solve)."""
-        a = self.space.check_actions(actions)
-        ctx = self.contexts(contexts, a.shape[0])
+    def evaluate(self, actions: np.ndarray, contexts: np.ndarray | None = None, validate: bool = True) -> TaskResult:
+        """Every reward term of these gaits (one batched solve).
+
+        Args:
+            actions: shape (B, dim) or (dim,).
+            contexts: shape (B, 3) or (3,); None: the nominal context.
+            validate: False for actions (B, dim) and contexts (B, 3) that ``check_actions`` and
+                ``contexts`` returned (an env's own, checked once per step: for a single gait the
+                checks cost a fifth of the evaluation).
+        """
+        a = self.space.check_actions(actions) if validate else actions
+        ctx = self.contexts(contexts, a.shape[0]) if validate else contexts
         lc = self._solve(a, ctx, False, False, self.tol)
         valid = lc.converged & np.isfinite(lc.velocity_low)
         velocity = lc.velocity_low.copy()

@@ -1,6 +1,6 @@
 """The kernels compile only the paths a batch can take (``Raw.stribeck``, ``Raw.general``): a dry chain
-never waits for the Stribeck or the general path to compile, and the markers never send a gait down a
-path too lean for it."""
+never waits for the Stribeck or the general path to compile, each kernel compiles once (not once per literal
+argument), and the markers never send a gait down a path too lean for it."""
 
 import os
 import subprocess
@@ -75,17 +75,31 @@ def test_a_batch_marked_plain_is_plain_and_the_markers_do_not_change_results(see
         np.testing.assert_array_equal(a, b)
 
 
-def test_a_dry_chain_compiles_neither_the_stribeck_nor_the_general_path(tmp_path):
+def test_a_dry_chain_compiles_neither_the_stribeck_nor_the_general_path_and_each_kernel_once(tmp_path):
     # an empty cache: a kernel loaded from the cache brings its callees' code without compiling them,
     # so only a fresh compile shows which paths a dry chain's integration needs
     code = """
 import numpy as np
+import crawler_env as ce
+from numba.core import types
+from numba.core.registry import CPUDispatcher
 from crawler_env import _kernels as K, examples as ex
 tables = ex.default_crawler().sample(32).tables
 K.period_map_batch(np.zeros(3, dtype=np.int64), np.array([-0.1, 0.0, 0.1]), tables)
+ce.limit_cycle(ex.default_crawler())  # the certified search, its bounds and the cycle's profile
 print(len(K._step.signatures), len(K._psi_terms.signatures), len(K._ramp_ends.signatures))
+kernels = {n: d for n, d in vars(K).items() if isinstance(d, CPUDispatcher)}
+twice = sorted(n for n, d in kernels.items() if len(d.signatures) > 1)
+literal = sorted(n for n, d in kernels.items() for sig in d.signatures if any(isinstance(a, types.Literal) for a in sig))
+print(sum(len(d.signatures) > 0 for d in kernels.values()), twice, literal)
 """
     env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "cache"))
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600, env=env)
     assert out.returncode == 0, out.stderr
-    assert out.stdout.split() == ["1", "0", "0"]  # one _step: the plain chain's
+    paths, once = out.stdout.splitlines()
+    assert paths.split() == ["1", "0", "0"]  # one _step: the plain chain's
+    # every kernel compiled once: no version per literal argument (a side +1 / -1, one period, a flag),
+    # which cost a fifth of the cold start; the count shows the check saw the compiled kernels
+    compiled, rest = once.split(" ", 1)
+    assert int(compiled) >= 20
+    assert rest == "[] []"

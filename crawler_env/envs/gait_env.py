@@ -60,7 +60,7 @@ class GaitEnv(gym.Env):
         a = self.task.space.check_actions(action)
         if a.shape[0] != 1:
             raise ValueError(f"action must have shape ({self.task.dim},), got {np.shape(action)}")
-        res = self.task.evaluate(a, self._context)
+        res = self.task.evaluate(a, self._context[None], validate=False)  # a checked above, the context drawn in its ranges
         info = res.item(0)
         self._last = (a[0], info["velocity"])
         if self.render_mode == "human":
