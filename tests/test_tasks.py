@@ -198,3 +198,25 @@ def test_decoding_reuses_its_fourier_bases_without_sharing_them(kwargs):
     again = space.decode(actions, n)
     np.testing.assert_array_equal(again.t, t)
     np.testing.assert_array_equal(again.links, first.links)
+
+
+SPACES = [DiscreteGaitSpace(), DiscreteGaitSpace(n_masses=4, waveform="piecewise_linear"), BodyGaitSpace(cells=8)]
+
+
+@pytest.mark.parametrize("space", SPACES)
+def test_checked_inputs_skip_the_checks_and_change_nothing(space):
+    # validate=False is for what check_actions and contexts return: the same arrays, the same results
+    task = GaitTask.with_ranges(space, **RANGES)
+    rng = np.random.default_rng(11)
+    raw_actions = rng.uniform(-1.5, 1.5, (5, task.dim))  # some beyond the box: the check clips them
+    ctx = np.stack([task.ranges.draw(rng) for _ in range(5)])
+    a, c = space.check_actions(raw_actions), task.contexts(ctx, 5)
+    fast, checked = task.evaluate(a, c, validate=False), task.evaluate(raw_actions, ctx)
+    for name, value in fast.info().items():
+        np.testing.assert_array_equal(value, getattr(checked, name), err_msg=name)
+    np.testing.assert_array_equal(fast.reward, checked.reward)
+    s_fast, s_checked = space.sample(a, c, 64, validate=False), space.sample(raw_actions, ctx, 64)
+    for name in ("w", "mu_plus", "mu_minus", "load", "z"):
+        np.testing.assert_array_equal(getattr(s_fast, name), getattr(s_checked, name), err_msg=name)
+    with pytest.raises(ValueError, match="finite"):  # the default still checks
+        task.evaluate(np.full(task.dim, np.nan))
