@@ -1160,9 +1160,9 @@ def _start_hit(v, k, table, P, R, vtol, general):
         if table[k, _CW * i + _BP] != 0.0 and abs(v + table[k, _CW * i + _W0]) <= vtol:
             return i
     if general is None or R == 0:
-        return -1
+        return _NO_POINT  # an int64 (see _PLUS): the breakpoint goes on to _arrive
     J = _ramp_interval(v, k, table, P, R, _NO_POINT, _NO_SIDE, _NO_POINT, _NO_SIDE)
-    best = -1
+    best = _NO_POINT
     gap = vtol
     for j in (J - 1, J):
         if 0 <= j < int(table[k, _col(P, R, _NRAMP)]):
@@ -1218,7 +1218,7 @@ def _step(v, k, kp, table, P, R, c, S, max_events, general):
         q = _start_hit(v, k, table, P, R, vtol, general)
         if q >= 0:
             v = -_line(k, table, P, q)[0]
-            s1, _ = _arrive(v, 0.0, k, table, P, R, np.int64(q), S, general)  # int64: see _G
+            s1, _ = _arrive(v, 0.0, k, table, P, R, q, S, general)
             if s1 == 0:
                 stuck = q
                 d = 0.0

@@ -56,11 +56,9 @@ def run_blocks(kernel: Callable[..., None], n_rows: int, args: tuple, per_thread
     Raises:
         Whatever a block raised (the first one, after every block has finished).
     """
-    if n_rows < 2 * max(1, min_rows):  # one block whatever the threads (a single env's gait: no thread query)
-        kernel(0, n_rows, *args)
-        return
-    threads = numba.get_num_threads()
-    blocks = min(threads * per_thread, n_rows // max(1, min_rows))
+    most = n_rows // max(1, min_rows)
+    threads = numba.get_num_threads() if most > 1 else 1  # one block needs no thread query (a single env's gait)
+    blocks = min(threads * per_thread, most)
     if threads == 1 or blocks <= 1:
         kernel(0, n_rows, *args)
         return

@@ -307,7 +307,10 @@ class GaitTask:
         parts = []
         for i in range(0, a.shape[0], CHUNK):
             acts, ctxs = a[i : i + CHUNK], ctx[i : i + CHUNK]
-            resample = lambda g, n, acts=acts, ctxs=ctxs: self.space.sample(acts[g : g + 1], ctxs[g : g + 1], n, False)  # noqa: E731
+
+            def resample(g: int, n: int, acts: np.ndarray = acts, ctxs: np.ndarray = ctxs) -> SampledCrawler:
+                return self.space.sample(acts[g : g + 1], ctxs[g : g + 1], n, validate=False)
+
             sampled = self.space.sample(acts, ctxs, self.n_steps, validate=False)
             parts.append(limit_cycles(sampled, self.n_steps, tol, False, from_rest, resample, strict))
         return LimitCycleBatch.concatenate(parts) if parts else LimitCycleBatch.empty()
