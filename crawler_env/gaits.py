@@ -33,7 +33,7 @@ from . import validation as check
 from ._threads import run_blocks
 from .friction import anisotropic_dry
 from .models import DEFAULT_STEPS, GRAVITY, MAX_STEPS, DiscreteCrawler, chain_row, gravity_force
-from .sampled import SampledCrawler, build_sampled
+from .sampled import SampledCrawler, build_sampled, one_allocation
 from .schedules import Affine, Fourier, PiecewiseLinear
 
 __all__ = ["Context", "DiscreteGaitSpace", "DecodedGait"]
@@ -418,9 +418,14 @@ class DiscreteGaitSpace:
             weight = m * GRAVITY * fscale
             chains = self._chains(n_steps, self.mu_forward * weight, self.mu_backward * weight)
             M = m * n
-            load = np.repeat(gravity_force(M, slope)[:, None], n_steps, axis=1)
+            arrays = one_allocation(
+                {"z": (B, n_steps + 1, n), **dict.fromkeys(("w", "mu_plus", "mu_minus", "zero", "psi_scale"), (B, n_steps, n)),
+                 "load": (B, n_steps), "h": (B, n_steps)}
+            )  # fmt: skip
+            load = arrays["load"]
+            load[:] = gravity_force(M, slope)[:, None]
         lc, gc = self._split(a)
-        out = _ChainArrays(*(np.empty((B, n_steps + k, n)) for k in (1, 0, 0, 0)))
+        out = _ChainArrays(arrays["z"], arrays["w"], arrays["mu_plus"], arrays["mu_minus"])
         run_blocks(_sample_block, B, ((lc, gc), chains, out), min_rows=8)
         # the inputs are checked, so the arrays are valid by construction but for float64 overflow: of the
         # per-gait forces (mu = force * grip, grips in [grip_min, 1]), loads and masses, or of the slip
@@ -430,9 +435,14 @@ class DiscreteGaitSpace:
                 "the gaits' forces or slip offsets overflow float64: mass, mass_scale, friction_scale, the "
                 "friction coefficients or the period are too extreme"
             )
-        zero = np.zeros(out.mu_plus.shape)
-        period = np.full(B, self.period)  # build_sampled's steps: period / n_steps, as chains.h
-        return build_sampled(period, M, load, out.z, out.mu_plus, out.mu_minus, zero, zero, w=out.w, validate=False)
+        zero, psi_scale, h = arrays["zero"], arrays["psi_scale"], arrays["h"]
+        zero[:] = 0.0
+        psi_scale[:] = 1.0
+        period = np.full(B, self.period)
+        h[:] = (period / n_steps)[:, None]  # as chains.h
+        return build_sampled(
+            period, M, load, out.z, out.mu_plus, out.mu_minus, zero, zero, psi_scale, w=out.w, h=h, validate=False
+        )
 
     def actuation_cost(self, actions: np.ndarray, n_steps: int = DEFAULT_STEPS) -> np.ndarray:
         """Mean over the period of ``sum_j (l_j' / (stroke / T))^2`` (dimensionless), shape (B,)."""

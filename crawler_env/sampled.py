@@ -23,7 +23,7 @@ import numpy as np
 from . import _kernels as K
 from . import validation as check
 
-__all__ = ["SampledCrawler", "build_sampled", "stack_sampled"]
+__all__ = ["SampledCrawler", "build_sampled", "one_allocation", "stack_sampled"]
 
 
 @dataclass(frozen=True)
@@ -319,6 +319,20 @@ def build_sampled(
     exact = ("psi_n", "kink")  # integer and boolean arrays keep their types
     arrays = {k: np.ascontiguousarray(v, dtype=None if k in exact else float) for k, v in arrays.items()}
     return SampledCrawler(**arrays) if validate else _unchecked(arrays)
+
+
+def one_allocation(shapes: dict[str, tuple[int, ...]]) -> dict[str, np.ndarray]:
+    """Uninitialised float64 arrays of these shapes (C-contiguous views of one buffer), by name.
+
+    A batch's arrays made as one allocation rather than one each: glibc serves a freed block again
+    from its heap only while the heap's free top stays under twice the largest block freed, so a
+    batch of several ~1 MB arrays was returned to the system on every free and page-faulted back
+    in on every step (a third of a vector env's sampling time).
+    """
+    sizes = [int(np.prod(s)) for s in shapes.values()]
+    buffer = np.empty(sum(sizes))
+    ends = np.cumsum([0] + sizes)
+    return {name: buffer[ends[j] : ends[j + 1]].reshape(s) for j, (name, s) in enumerate(shapes.items())}
 
 
 def _unchecked(arrays: dict[str, np.ndarray]) -> SampledCrawler:

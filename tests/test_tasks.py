@@ -220,3 +220,20 @@ def test_checked_inputs_skip_the_checks_and_change_nothing(space):
         np.testing.assert_array_equal(getattr(s_fast, name), getattr(s_checked, name), err_msg=name)
     with pytest.raises(ValueError, match="finite"):  # the default still checks
         task.evaluate(np.full(task.dim, np.nan))
+
+
+@pytest.mark.parametrize("space", SPACES[:2])
+def test_a_sampled_batch_is_one_allocation_of_disjoint_arrays(space):
+    # one buffer per batch (no page faults per step), but no array may overlap another: each array
+    # filled with its own value keeps it (c_plus and c_minus are the same zeros by construction)
+    sampled = space.sample(np.random.default_rng(2).uniform(-1, 1, (6, space.dim)), None, 32)
+    names = ["z", "w", "mu_plus", "mu_minus", "c_plus", "psi_scale", "load", "h"]
+    arrays = [getattr(sampled, n) for n in names]
+    assert len({a.base.ctypes.data for a in arrays}) == 1
+    assert all(a.flags.c_contiguous for a in arrays)
+    assert np.all(sampled.psi_scale == 1.0) and not sampled.c_plus.any() and sampled.c_minus is sampled.c_plus
+    np.testing.assert_array_equal(sampled.h, np.full((6, 32), space.period / 32))
+    for j, a in enumerate(arrays):
+        a[...] = j
+    for j, a in enumerate(arrays):
+        assert np.all(a == j), names[j]
