@@ -422,20 +422,20 @@ class DiscreteGaitSpace:
                 {"z": (B, n_steps + 1, n), **dict.fromkeys(("w", "mu_plus", "mu_minus", "zero", "psi_scale"), (B, n_steps, n)),
                  "load": (B, n_steps), "h": (B, n_steps)}
             )  # fmt: skip
-            load = arrays["load"]
-            load[:] = gravity_force(M, slope)[:, None]
+            gravity = gravity_force(M, slope)
         lc, gc = self._split(a)
         out = _ChainArrays(arrays["z"], arrays["w"], arrays["mu_plus"], arrays["mu_minus"])
         run_blocks(_sample_block, B, ((lc, gc), chains, out), min_rows=8)
         # the inputs are checked, so the arrays are valid by construction but for float64 overflow: of the
         # per-gait forces (mu = force * grip, grips in [grip_min, 1]), loads and masses, or of the slip
         # offsets w = dz / h (z, bounded link lengths, cannot overflow)
-        if not all(check.all_finite(x) for x in (out.w, chains.mu_plus, chains.mu_minus, load, M)):
+        if not check.all_finite(out.w, chains.mu_plus, chains.mu_minus, gravity, M):
             raise ValueError(
                 "the gaits' forces or slip offsets overflow float64: mass, mass_scale, friction_scale, the "
                 "friction coefficients or the period are too extreme"
             )
-        zero, psi_scale, h = arrays["zero"], arrays["psi_scale"], arrays["h"]
+        load, zero, psi_scale, h = arrays["load"], arrays["zero"], arrays["psi_scale"], arrays["h"]
+        load[:] = gravity[:, None]
         zero[:] = 0.0
         psi_scale[:] = 1.0
         period = np.full(B, self.period)

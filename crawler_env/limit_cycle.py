@@ -192,24 +192,29 @@ class LimitCycleBatch:
     def _unsolved(cls, sampled: SampledCrawler, lo: np.ndarray, hi: np.ndarray) -> LimitCycleBatch:
         """The batch the solvers fill in place (its arrays): every gait without an attractor until one says otherwise."""
         G = sampled.n_gaits
-        nan = lambda: np.full(G, np.nan)  # noqa: E731
+        # one array per type, its rows the fields (a dozen allocations were a tenth of a single gait's solve)
+        floats = np.full((7, G), np.nan)
+        floats[6] = np.inf
+        ints = np.zeros((3, G), dtype=np.int64)
+        ints[1], ints[2] = sampled.n_steps, STATUS_NO_ATTRACTOR
+        flags = np.zeros((2, G), dtype=bool)
         return cls(
-            alpha=nan(),
-            beta=nan(),
-            unique=np.zeros(G, dtype=bool),
-            average_velocity=nan(),
-            velocity_low=nan(),
-            velocity_high=nan(),
-            derivative=nan(),
-            residual=np.full(G, np.inf),
-            periods=np.zeros(G, dtype=np.int64),
-            converged=np.zeros(G, dtype=bool),
+            alpha=floats[0],
+            beta=floats[1],
+            unique=flags[0],
+            average_velocity=floats[2],
+            velocity_low=floats[3],
+            velocity_high=floats[4],
+            derivative=floats[5],
+            residual=floats[6],
+            periods=ints[0],
+            converged=flags[1],
             v_minus=lo,
             v_plus=hi,
-            n_steps=np.full(G, sampled.n_steps, dtype=np.int64),
+            n_steps=ints[1],
             monotone=sampled.monotone.copy(),
             message=np.full(G, _NO_ATTRACTOR, dtype=object),
-            status=np.full(G, STATUS_NO_ATTRACTOR, dtype=np.int64),
+            status=ints[2],
         )
 
     def _store(self, g: int, item: LimitCycle) -> None:
@@ -402,7 +407,8 @@ def _monotone(
     r: LimitCycleBatch, idx: np.ndarray, sampled: SampledCrawler, tol: Tolerances, from_rest: bool, resample: Resampler | None
 ) -> None:
     """Attractors of the monotone gaits ``idx`` (``sampled`` holds exactly those), into the arrays r."""
-    lo, hi = r.v_minus[idx], r.v_plus[idx]
+    at = slice(None) if idx.size == len(r) else idx  # every gait (the common case): a view, no fancy indexing
+    lo, hi = r.v_minus[at], r.v_plus[at]
     scale = sampled.velocity_scale
     out = _run_monotone(sampled, lo, hi, scale, tol)
     n_steps = np.full(idx.size, sampled.n_steps)
@@ -419,17 +425,17 @@ def _monotone(
                 mine[j] = refined[0]
     ok = (st == K.STATUS_OK) & np.isfinite(out.alpha)
     T = sampled.period
-    r.alpha[idx], r.beta[idx] = out.alpha, out.beta
-    r.unique[idx] = ok & (out.beta - out.alpha <= tol.width * scale)
-    r.velocity_low[idx] = np.where(ok, out.dx_alpha / T, np.nan)
-    r.velocity_high[idx] = np.where(ok, out.dx_beta / T, np.nan)
-    r.average_velocity[idx] = r.velocity_low[idx]
-    r.derivative[idx], r.residual[idx], r.periods[idx] = out.derivative, out.residual, out.periods
-    r.converged[idx], r.n_steps[idx] = ok, n_steps
-    r.message[idx] = np.where(ok, messages, _UNFINISHED)
-    r.status[idx] = np.where(ok | (st != K.STATUS_OK), st, STATUS_PERIODS)
+    r.alpha[at], r.beta[at] = out.alpha, out.beta
+    r.unique[at] = ok & (out.beta - out.alpha <= tol.width * scale)
+    r.velocity_low[at] = np.where(ok, out.dx_alpha / T, np.nan)
+    r.velocity_high[at] = np.where(ok, out.dx_beta / T, np.nan)
+    r.average_velocity[at] = r.velocity_low[at]
+    r.derivative[at], r.residual[at], r.periods[at] = out.derivative, out.residual, out.periods
+    r.converged[at], r.n_steps[at] = ok, n_steps
+    r.message[at] = np.where(ok, messages, _UNFINISHED)
+    r.status[at] = np.where(ok | (st != K.STATUS_OK), st, STATUS_PERIODS)
     if from_rest:
-        for j in np.flatnonzero(ok & ~r.unique[idx]):
+        for j in np.flatnonzero(ok & ~r.unique[at]):
             g = int(idx[j])
             rep = _iterate(sampled.select([j]), np.array([0.0]), tol.residual * scale[j], tol.max_periods, accelerate=True)
             if rep.converged[0]:

@@ -14,6 +14,7 @@ with a leading batch axis of G gaits of the same structure. On step k,
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, fields
 from functools import cached_property
@@ -282,8 +283,9 @@ def build_sampled(
         h: step lengths, s, shape (G, N); default ``period / N``.
         kink: kinks of the shape at step starts, shape (G, N); default none.
         validate: check every array (``SampledCrawler``); False only for arrays valid by construction
-            from checked inputs (a gait space's compiled sampler, whose outputs it checks are finite):
-            the checks are most of a single gait's sampling cost.
+            from checked inputs (a gait space's compiled sampler, whose outputs it checks are finite),
+            already C-contiguous float64 (they are taken as they are): the checks are most of a single
+            gait's sampling cost.
     """
     period = np.asarray(period, dtype=float)
     G = period.shape[0]
@@ -316,9 +318,11 @@ def build_sampled(
         h=h,
         kink=np.zeros((G, N), dtype=bool) if kink is None else np.asarray(kink, dtype=bool),
     )
+    if not validate:
+        return _unchecked(arrays)
     exact = ("psi_n", "kink")  # integer and boolean arrays keep their types
     arrays = {k: np.ascontiguousarray(v, dtype=None if k in exact else float) for k, v in arrays.items()}
-    return SampledCrawler(**arrays) if validate else _unchecked(arrays)
+    return SampledCrawler(**arrays)
 
 
 def one_allocation(shapes: dict[str, tuple[int, ...]]) -> dict[str, np.ndarray]:
@@ -329,17 +333,19 @@ def one_allocation(shapes: dict[str, tuple[int, ...]]) -> dict[str, np.ndarray]:
     batch of several ~1 MB arrays was returned to the system on every free and page-faulted back
     in on every step (a third of a vector env's sampling time).
     """
-    sizes = [int(np.prod(s)) for s in shapes.values()]
-    buffer = np.empty(sum(sizes))
-    ends = np.cumsum([0] + sizes)
-    return {name: buffer[ends[j] : ends[j + 1]].reshape(s) for j, (name, s) in enumerate(shapes.items())}
+    buffer = np.empty(sum(math.prod(s) for s in shapes.values()))
+    arrays, start = {}, 0
+    for name, shape in shapes.items():
+        stop = start + math.prod(shape)
+        arrays[name] = buffer[start:stop].reshape(shape)
+        start = stop
+    return arrays
 
 
 def _unchecked(arrays: dict[str, np.ndarray]) -> SampledCrawler:
     """A ``SampledCrawler`` of arrays valid by construction, without ``_validate``."""
     sampled = object.__new__(SampledCrawler)
-    for name, value in arrays.items():
-        object.__setattr__(sampled, name, value)
+    sampled.__dict__.update(arrays)  # what the frozen dataclass's __init__ stores, without its checks
     return sampled
 
 
@@ -360,13 +366,15 @@ def _packed_stribeck_tables(
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Per-contact Stribeck tables padded to one length L: knots (G, P, L), values (G, P, L) and the
     knots used (G, P). Unused knots continue increasing past the last (the kernels' searches need it)."""
-    L = 2
-    if psi_tables is not None:
-        L = max([2] + [len(t[0]) for row in psi_tables for t in row if t is not None])
+    if psi_tables is None:  # no table anywhere: the padding alone (np.tile costs several times this)
+        psi_u = np.empty((G, P, 2))
+        psi_u[:, :, 0], psi_u[:, :, 1] = -1.0, 1.0
+        return psi_u, np.zeros((G, P, 2)), np.zeros((G, P), dtype=np.int64)
+    L = max([2] + [len(t[0]) for row in psi_tables for t in row if t is not None])
     psi_u = np.tile(np.array([-1.0, 1.0] + [2.0 + j for j in range(L - 2)]), (G, P, 1))
     psi_v = np.zeros((G, P, L))
     psi_n = np.zeros((G, P), dtype=np.int64)
-    for g, row in enumerate(psi_tables or ()):
+    for g, row in enumerate(psi_tables):
         for i, table in enumerate(row):
             if table is not None:
                 n = len(table[0])

@@ -52,10 +52,11 @@ def finite_array(name: str, value: object) -> np.ndarray:
     return arr
 
 
-def all_finite(arr: np.ndarray) -> bool:
-    """Whether every entry of a float array is finite: one sum (finite only if every entry is), the
-    exact test only where the sum overflowed. For large arrays on hot paths."""
-    return bool(np.isfinite(arr.sum()) or np.all(np.isfinite(arr)))
+def all_finite(*arrays: np.ndarray) -> bool:
+    """Whether every entry of these float arrays is finite: one sum each, added up (finite only if every
+    entry is), the exact test only where a sum overflowed. For large arrays on hot paths."""
+    total = sum(float(a.sum()) for a in arrays)
+    return bool(np.isfinite(total) or all(np.isfinite(a).all() for a in arrays))
 
 
 def positive(name: str, value: object) -> float:
@@ -152,6 +153,6 @@ def actions(value: object, dim: int) -> np.ndarray:
         a = a[None]
     if a.ndim != 2 or a.shape[1] != dim:
         raise ValueError(f"actions must have shape (d,) or (B, d) with d = {dim}, got {np.shape(value)}")
-    if not np.all(np.isfinite(a)):
+    if not np.isfinite(a).all():
         raise ValueError("actions must be finite (got NaN or infinity)")
-    return np.clip(a, -1.0, 1.0)
+    return np.minimum(np.maximum(a, -1.0), 1.0)  # np.clip's own dispatch costs twice this on one action
