@@ -446,14 +446,27 @@ def _has_ties(table, k, P, vtol):
 
 
 @njit(cache=True, error_model="numpy")
+def _stable_order(table, k, P):
+    """The contacts of step k in the order of their slip offsets, ties in index order (a stable
+    insertion sort: ties are rare and contacts few, and numba's mergesort took 1.2 s of a first
+    solve's compilation)."""
+    order = np.empty(P, dtype=np.int64)
+    for m in range(P):
+        i = m
+        x = table[k, _CW * m + _W0]
+        while i > 0 and table[k, _CW * order[i - 1] + _W0] > x:
+            order[i] = order[i - 1]
+            i -= 1
+        order[i] = m
+    return order
+
+
+@njit(cache=True, error_model="numpy")
 def _merge_ties(table, k, P, vtol):
     """Make contacts tied on the step (slip offsets equal within vtol at both ends of the step) one contact,
     so that a rigid group slides and sticks as one: each joins the first contact of its group, in the
     order of their offsets (a contact that has joined one takes no other)."""
-    w0 = np.empty(P)
-    for i in range(P):
-        w0[i] = table[k, _CW * i + _W0]
-    order = np.argsort(w0, kind="mergesort")
+    order = _stable_order(table, k, P)
     rep = order[0]
     for m in range(1, P):
         j = order[m]

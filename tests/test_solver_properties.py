@@ -2,8 +2,11 @@
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import crawler_env as ce
+from crawler_env import _kernels as K
 from crawler_env import examples as ex
 from crawler_env.sampled import stack_sampled
 
@@ -75,3 +78,15 @@ def test_stribeck_law_runs_and_reports_cycles():
     crawler = ce.DiscreteCrawler(masses=base.masses, friction=law, period=base.period, links=base.links)
     lc = ce.limit_cycle(crawler)
     assert lc.converged and not lc.monotone and len(lc.cycles) >= 1
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.lists(st.integers(-3, 3), min_size=1, max_size=12))
+def test_tied_contacts_are_merged_in_the_stable_order_of_their_offsets(offsets):
+    # ties join the first contact of their group in offset order, equal offsets in index order
+    # (what numpy's stable argsort gives), however many contacts and ties
+    P = len(offsets)
+    table = np.zeros((2, K._CW * P))
+    w0 = np.asarray(offsets, dtype=float) * 0.25
+    table[1, K._CW * np.arange(P) + K._W0] = w0
+    np.testing.assert_array_equal(K._stable_order(table, 1, P), np.argsort(w0, kind="stable"))
