@@ -40,7 +40,11 @@ def summary(metrics: dict) -> str:
             else []
         ),
         *(
-            [f"held-out contexts: normalised score mean {ctx['mean_score']:.3f}, worst {ctx['worst_score']:.3f}"]
+            [
+                f"held-out contexts: normalised score mean {ctx['mean_score']:.3f}, worst {ctx['worst_score']:.3f}; "
+                f"at least the blind gait's reward everywhere: {ctx['beats_blind']}, "
+                f"where the blind gait is not the optimum: {ctx['beats_blind_elsewhere']}"
+            ]
             if (ctx := metrics.get("contextual"))
             else []
         ),

@@ -31,6 +31,11 @@ class ContextualReport:
         score: normalised score of the policy.
         mean_score, worst_score: over the grid.
         beats_blind: the policy is at least as good as the blind gait in every context where they differ.
+        blind_is_optimum: per context, the blind gait does at least as well as CMA-ES run there: always
+            at the nominal context, where both are the same CMA-ES run (so there ``beats_blind`` asks the
+            policy to match CMA-ES's optimum exactly), and wherever the budget left CMA-ES short of it.
+        beats_blind_elsewhere: ``beats_blind`` over the other contexts (where reading the context wins
+            something over the blind gait).
         budget: CMA-ES evaluations per context; random_gaits: gaits averaged for ``random_mean``.
     """
 
@@ -45,6 +50,8 @@ class ContextualReport:
     mean_score: float
     worst_score: float
     beats_blind: bool
+    blind_is_optimum: np.ndarray
+    beats_blind_elsewhere: bool
     budget: int
     random_gaits: int
 
@@ -89,7 +96,8 @@ def contextual_evaluation(
         random_mean[k] = task.evaluate(rng.uniform(-1, 1, (random_gaits, task.dim)), ctx).reward.mean()
     span = optimum - random_mean
     score = np.where(span > 0, (mine_reward - random_mean) / np.where(span > 0, span, 1.0), 1.0)
-    differ = np.abs(mine_reward - blind) > 1e-9 * np.maximum(1.0, np.abs(blind))
+    differ = ~_same(mine_reward, blind)
+    optimal = _same(optimum, blind) | (blind > optimum)
     return ContextualReport(
         contexts,
         mine_reward,
@@ -102,9 +110,16 @@ def contextual_evaluation(
         float(score.mean()),
         float(score.min()),
         bool(np.all(mine_reward[differ] >= blind[differ])),
+        optimal,
+        bool(np.all(mine_reward[differ & ~optimal] >= blind[differ & ~optimal])),
         int(budget),
         int(random_gaits),
     )
+
+
+def _same(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Rewards equal to round-off (the same gait evaluated in two batches)."""
+    return np.abs(a - b) <= 1e-9 * np.maximum(1.0, np.abs(b))
 
 
 def closed_loop_from_rest(policy, task, context: np.ndarray, periods: int = 40, tail: int = 10) -> tuple[float, float]:

@@ -56,7 +56,8 @@ def run_algo(args: argparse.Namespace, algo: str, rows: list, curves: dict) -> N
         c = m["contextual"]
         print(
             f"{algo}: held-out contexts (CMA-ES {c['budget']} evaluations each): normalised score mean "
-            f"{c['mean_score']:.3f}, worst {c['worst_score']:.3f}, beats the blind gait everywhere: {c['beats_blind']}"
+            f"{c['mean_score']:.3f}, worst {c['worst_score']:.3f}, beats the blind gait everywhere: {c['beats_blind']}, "
+            f"where it is not the optimum: {c['beats_blind_elsewhere']}"
         )
     learned = m["learned"]["guaranteed_velocity"]
     rows.append((algo, learned, m["timings"]["train_seconds"], m["convergence_check"]["converges_regardless"]))

@@ -65,3 +65,26 @@ def test_train_reports_the_contextual_evaluation_for_an_env_with_context_ranges(
     assert ctx["worst_score"] <= ctx["mean_score"]
     assert "held-out contexts" in train.summary(metrics)
     assert (tmp_path / "run" / "report.png").stat().st_size > 0
+
+
+def test_the_blind_gait_is_the_optimum_at_the_nominal_context_only_and_both_readings_are_reported():
+    # at the nominal context the blind gait and the per-context optimum are the same CMA-ES run, so
+    # "beats the blind gait" there asks for CMA-ES's optimum itself; elsewhere the blind gait is worse
+    task = gym.make(ENV, **KW).unwrapped.task
+    grid = np.array([[0.0, 1.0, 1.0], [0.04, 1.0, 1.0], [0.08, 1.0, 1.0]])  # the middle one is the nominal
+    best = [CMAESBaseline(ENV, KW, 0, context=c).learn(96).best_action for c in grid]
+    nominal = int(np.argmin(np.abs(grid - task.ranges.nominal).sum(axis=1)))
+    # the oracle everywhere but at the nominal context, where it plays a random gait
+    worse = np.random.default_rng(3).uniform(-1, 1, task.dim).astype(np.float32)
+    actions = [worse if k == nominal else a for k, a in enumerate(best)]
+    report = contextual_evaluation(Table(grid, actions), ENV, KW, budget=96, random_gaits=16, grid=grid)
+    np.testing.assert_array_equal(report.blind_is_optimum, np.arange(len(grid)) == nominal)
+    assert report.policy[nominal] < report.blind[nominal]
+    assert not report.beats_blind and report.beats_blind_elsewhere
+    # a policy that loses to the blind gait off the nominal context fails both readings
+    blind_action = CMAESBaseline(ENV, KW, 0).learn(96).best_action
+    off = (nominal + 1) % len(grid)
+    actions = [worse if k == off else blind_action for k in range(len(grid))]
+    report = contextual_evaluation(Table(grid, actions), ENV, KW, budget=96, random_gaits=16, grid=grid)
+    assert report.policy[off] < report.blind[off]
+    assert not report.beats_blind and not report.beats_blind_elsewhere
