@@ -438,8 +438,8 @@ class DiscreteGaitSpace:
         load[:] = gravity[:, None]
         zero[:] = 0.0
         psi_scale[:] = 1.0
+        h[:] = chains.h[:, None]
         period = np.full(B, self.period)
-        h[:] = (period / n_steps)[:, None]  # as chains.h
         return build_sampled(
             period, M, load, out.z, out.mu_plus, out.mu_minus, zero, zero, psi_scale, w=out.w, h=h, validate=False
         )

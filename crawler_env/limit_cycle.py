@@ -411,7 +411,6 @@ def _monotone(
     lo, hi = r.v_minus[at], r.v_plus[at]
     scale = sampled.velocity_scale
     out = _run_monotone(sampled, lo, hi, scale, tol)
-    n_steps = np.full(idx.size, sampled.n_steps)
     messages = np.where(out.alpha == out.beta, _CERTIFIED, _EDGES).astype(object)
     width = out.beta - out.alpha
     st = out.status
@@ -420,7 +419,7 @@ def _monotone(
         g = int(idx[j])
         verdict = _refine(g, sampled.n_steps, resample, lo[j : j + 1], hi[j : j + 1], scale[j : j + 1], tol, width[j])
         if verdict is not None:
-            fine, n_steps[j], messages[j] = verdict
+            fine, r.n_steps[g], messages[j] = verdict  # the others keep the batch's steps
             for mine, refined in zip(out, fine):
                 mine[j] = refined[0]
     ok = (st == K.STATUS_OK) & np.isfinite(out.alpha)
@@ -431,7 +430,7 @@ def _monotone(
     r.velocity_high[at] = np.where(ok, out.dx_beta / T, np.nan)
     r.average_velocity[at] = r.velocity_low[at]
     r.derivative[at], r.residual[at], r.periods[at] = out.derivative, out.residual, out.periods
-    r.converged[at], r.n_steps[at] = ok, n_steps
+    r.converged[at] = ok
     r.message[at] = np.where(ok, messages, _UNFINISHED)
     r.status[at] = np.where(ok | (st != K.STATUS_OK), st, STATUS_PERIODS)
     if from_rest:

@@ -366,15 +366,12 @@ def _packed_stribeck_tables(
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Per-contact Stribeck tables padded to one length L: knots (G, P, L), values (G, P, L) and the
     knots used (G, P). Unused knots continue increasing past the last (the kernels' searches need it)."""
-    if psi_tables is None:  # no table anywhere: the padding alone (np.tile costs several times this)
-        psi_u = np.empty((G, P, 2))
-        psi_u[:, :, 0], psi_u[:, :, 1] = -1.0, 1.0
-        return psi_u, np.zeros((G, P, 2)), np.zeros((G, P), dtype=np.int64)
-    L = max([2] + [len(t[0]) for row in psi_tables for t in row if t is not None])
-    psi_u = np.tile(np.array([-1.0, 1.0] + [2.0 + j for j in range(L - 2)]), (G, P, 1))
+    L = max([2] + [len(t[0]) for row in psi_tables or () for t in row if t is not None])
+    psi_u = np.empty((G, P, L))
+    psi_u[...] = [-1.0, 1.0] + [2.0 + j for j in range(L - 2)]  # broadcast: np.tile costs several times this
     psi_v = np.zeros((G, P, L))
     psi_n = np.zeros((G, P), dtype=np.int64)
-    for g, row in enumerate(psi_tables):
+    for g, row in enumerate(psi_tables or ()):
         for i, table in enumerate(row):
             if table is not None:
                 n = len(table[0])
