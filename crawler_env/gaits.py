@@ -135,6 +135,9 @@ class _Chains(NamedTuple):
         rest, stroke, grip_min: the space's link rest length and stroke (m) and lowest grip.
         masses: each mass relative to the others (the barycentre's weights), (n,).
         mu_plus, mu_minus: per gait the dry force at full grip resisting forward / backward slip, N, (B,).
+        load: per gait the external force on the whole crawler (gravity along the slope), N, (B,).
+        mass: per gait the total mass, kg, (B,).
+        period: the period, s.
         h: per gait the step length, s, (B,).
     """
 
@@ -146,6 +149,9 @@ class _Chains(NamedTuple):
     masses: np.ndarray
     mu_plus: np.ndarray
     mu_minus: np.ndarray
+    load: np.ndarray
+    mass: np.ndarray
+    period: float
     h: np.ndarray
 
 
@@ -190,17 +196,27 @@ def _sample_block(start, stop, coeffs, chains, out):
     links = np.empty((n_steps + 1, n - 1))
     grips = np.empty((n_steps, n))
     total = chains.masses.sum()
-    z, w, mu_p, mu_m = out
     for b in range(start, stop):
         _decode_one(coeffs[0][b], coeffs[1][b], chains, links, grips)
         for k in range(n_steps + 1):
-            chain_row(links[k], chains.masses, total, z[b, k])
+            chain_row(links[k], chains.masses, total, out.z[b, k])
         h, full_plus, full_minus = chains.h[b], chains.mu_plus[b], chains.mu_minus[b]
+        w, mu_p, mu_m = out.w[b], out.mu_plus[b], out.mu_minus[b]
+        finite = np.isfinite(full_plus) and np.isfinite(full_minus)
+        finite = finite and np.isfinite(chains.load[b]) and np.isfinite(chains.mass[b])
         for k in range(n_steps):
+            # scalar loops: whole-array expressions here cost a second of compilation
+            out.load[b, k] = chains.load[b]
+            out.h[b, k] = h
             for i in range(n):
-                w[b, k, i] = (z[b, k + 1, i] - z[b, k, i]) / h
-                mu_p[b, k, i] = full_plus * grips[k, i]
-                mu_m[b, k, i] = full_minus * grips[k, i]
+                w[k, i] = (out.z[b, k + 1, i] - out.z[b, k, i]) / h
+                finite = finite and np.isfinite(w[k, i])
+                mu_p[k, i] = full_plus * grips[k, i]
+                mu_m[k, i] = full_minus * grips[k, i]
+                out.zero[b, k, i] = 0.0
+                out.psi_scale[b, k, i] = 1.0
+        out.period[b] = chains.period
+        out.finite[b] = 1.0 if finite else 0.0
 
 
 class _ChainArrays(NamedTuple):
@@ -210,12 +226,25 @@ class _ChainArrays(NamedTuple):
         z: positions relative to the barycentre at the step ends, m, (B, N + 1, n).
         w: slip offsets, m/s, (B, N, n).
         mu_plus, mu_minus: dry forces resisting forward / backward slip, N, (B, N, n).
+        load: external force at each step, N, (B, N).
+        h: step lengths, s, (B, N).
+        zero: zeros (the viscous coefficients), (B, N, n).
+        psi_scale: ones (no Stribeck part), (B, N, n).
+        period: periods, s, (B,).
+        finite: 1 where the gait's arrays are finite (its forces, load, mass and slip offsets did not
+            overflow float64), else 0, (B,).
     """
 
     z: np.ndarray
     w: np.ndarray
     mu_plus: np.ndarray
     mu_minus: np.ndarray
+    load: np.ndarray
+    h: np.ndarray
+    zero: np.ndarray
+    psi_scale: np.ndarray
+    period: np.ndarray
+    finite: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -360,13 +389,16 @@ class DiscreteGaitSpace:
         """Validate a batch of actions, shape (B, d) or (d,); NaN or infinite entries raise; clipped."""
         return check.actions(actions, self.dim)
 
-    def _chains(self, n_steps: int, mu_plus: np.ndarray, mu_minus: np.ndarray) -> _Chains:
-        """The compiled sampler's view of this space on ``n_steps`` steps, with per-gait dry forces (B,)."""
+    def _chains(self, n_steps: int, mu_plus: np.ndarray, mu_minus: np.ndarray, load: np.ndarray, mass: np.ndarray) -> _Chains:
+        """The compiled sampler's view of this space on ``n_steps`` steps, with per-gait dry forces, loads
+        and total masses (B,)."""
         links = _waveform(self.period, self.waveform, self.link_dim, False, "nodes", n_steps)
         grips = _waveform(self.period, self.waveform, self.grip_dim, True, "midpoints", n_steps)
         h = np.full(mu_plus.shape[0], self.period / n_steps)
         masses = np.ones(self.n_masses)
-        return _Chains(links, grips, self.rest_length, self.stroke, self.grip_min, masses, mu_plus, mu_minus, h)
+        return _Chains(
+            links, grips, self.rest_length, self.stroke, self.grip_min, masses, mu_plus, mu_minus, load, mass, self.period, h
+        )
 
     def _split(self, a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         n_l = self.n_links * self.link_dim
@@ -378,7 +410,7 @@ class DiscreteGaitSpace:
         a = self.check_actions(actions)
         lc, gc = self._split(a)
         unused = np.zeros(a.shape[0])  # decoding needs no forces
-        links, grips = _decode_chains(lc, gc, self._chains(n_steps, unused, unused))
+        links, grips = _decode_chains(lc, gc, self._chains(n_steps, unused, unused, unused, unused))
         return DecodedGait(_grid(self.period, "nodes", n_steps).copy(), links, grips)
 
     def encode(self, link_coeffs: np.ndarray, grip_coeffs: np.ndarray) -> np.ndarray:
@@ -412,37 +444,31 @@ class DiscreteGaitSpace:
         else:
             ctx = context
         slope, fscale, mscale = ctx[:, 0], ctx[:, 1], ctx[:, 2]
-        n = self.n_masses
         with np.errstate(over="ignore", invalid="ignore"):  # an overflow raises below, with the reason
             m = self.mass * mscale
             weight = m * GRAVITY * fscale
-            chains = self._chains(n_steps, self.mu_forward * weight, self.mu_backward * weight)
-            M = m * n
-            arrays = one_allocation(
-                {"z": (B, n_steps + 1, n), **dict.fromkeys(("w", "mu_plus", "mu_minus", "zero", "psi_scale"), (B, n_steps, n)),
-                 "load": (B, n_steps), "h": (B, n_steps)}
-            )  # fmt: skip
-            gravity = gravity_force(M, slope)
+            M = m * self.n_masses
+            chains = self._chains(n_steps, self.mu_forward * weight, self.mu_backward * weight, gravity_force(M, slope), M)
+        steps, masses = (B, n_steps, self.n_masses), self.n_masses
+        arrays = one_allocation(
+            {"z": (B, n_steps + 1, masses), **dict.fromkeys(("w", "mu_plus", "mu_minus", "zero", "psi_scale"), steps),
+             "load": (B, n_steps), "h": (B, n_steps), "period": (B,), "finite": (B,)}
+        )  # fmt: skip
         lc, gc = self._split(a)
-        out = _ChainArrays(arrays["z"], arrays["w"], arrays["mu_plus"], arrays["mu_minus"])
+        out = _ChainArrays(**arrays)
         run_blocks(_sample_block, B, ((lc, gc), chains, out), min_rows=8)
         # the inputs are checked, so the arrays are valid by construction but for float64 overflow: of the
         # per-gait forces (mu = force * grip, grips in [grip_min, 1]), loads and masses, or of the slip
         # offsets w = dz / h (z, bounded link lengths, cannot overflow)
-        if not check.all_finite(out.w, chains.mu_plus, chains.mu_minus, gravity, M):
+        if not out.finite.all():
             raise ValueError(
                 "the gaits' forces or slip offsets overflow float64: mass, mass_scale, friction_scale, the "
                 "friction coefficients or the period are too extreme"
             )
-        load, zero, psi_scale, h = arrays["load"], arrays["zero"], arrays["psi_scale"], arrays["h"]
-        load[:] = gravity[:, None]
-        zero[:] = 0.0
-        psi_scale[:] = 1.0
-        h[:] = chains.h[:, None]
-        period = np.full(B, self.period)
         return build_sampled(
-            period, M, load, out.z, out.mu_plus, out.mu_minus, zero, zero, psi_scale, w=out.w, h=h, validate=False
-        )
+            out.period, M, out.load, out.z, out.mu_plus, out.mu_minus, out.zero, out.zero, out.psi_scale, w=out.w, h=out.h,
+            validate=False,
+        )  # fmt: skip
 
     def actuation_cost(self, actions: np.ndarray, n_steps: int = DEFAULT_STEPS) -> np.ndarray:
         """Mean over the period of ``sum_j (l_j' / (stroke / T))^2`` (dimensionless), shape (B,)."""

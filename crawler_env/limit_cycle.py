@@ -346,7 +346,7 @@ def limit_cycles(
         resample = lambda g, n: sources[g].sample(n)  # noqa: E731
     if idx.size:
         _monotone(r, idx, _subset(sampled, idx), tol, from_rest, resample)
-    for g in np.flatnonzero(~r.monotone & valid):
+    for g in np.flatnonzero(~r.monotone & valid) if idx.size < G else ():  # none when every gait is monotone
         r._store(int(g), _non_monotone(sampled.select([g]), float(lo[g]), float(hi[g]), float(scale[g]), tol))
     if profile:  # every gait kept whole, with its cycle's profile
         r.special.update({g: _with_profile(r[g], sampled.select([g])) for g in range(G)})

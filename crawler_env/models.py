@@ -10,13 +10,15 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 from functools import cached_property
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
 
 from . import validation as check
+from ._threads import run_blocks
 from .friction import FrictionLaw
-from .sampled import SampledCrawler, build_sampled
+from .sampled import SampledCrawler, build_sampled, one_allocation
 from .schedules import Affine, Constant, Schedule, ScheduleLike, as_schedule, breakpoints_over, minimum_over
 
 __all__ = ["DiscreteCrawler", "ContinuousCrawler", "GRAVITY", "DEFAULT_STEPS"]
@@ -458,13 +460,117 @@ class ContinuousCrawler:
         return sample_bodies(np.array([self.period]), t, dxi, cell_mass, phi[None], *cols, self.total_load(tm)[None])
 
 
+@njit(cache=True, inline="always")
+def body_row(phi, cell_mass, dxi, total, out):
+    """One body shape: stretch ``phi`` (C,) of cells of reference widths ``dxi`` (C,) and masses ``cell_mass``
+    (C,) of sum ``total`` -> cell-edge positions relative to the barycentre, written into ``out`` (C + 1,), m.
+    The one body formula every path uses (``body_node_positions``, the sampler ``sample_bodies``)."""
+    x = 0.0
+    out[0] = 0.0
+    for c in range(phi.shape[0]):
+        x += phi[c] * dxi[c]
+        out[c + 1] = x
+    s = 0.0
+    for c in range(phi.shape[0]):
+        s += cell_mass[c] * 0.5 * (out[c + 1] + out[c])
+    xbar = s / total
+    for c in range(out.shape[0]):
+        out[c] -= xbar
+
+
+@njit(cache=True)
+def _body_rows(phi, cell_mass, dxi, out):
+    for b in range(phi.shape[0]):
+        total = cell_mass[b].sum()
+        for k in range(phi.shape[1]):
+            body_row(phi[b, k], cell_mass[b], dxi, total, out[b, k])
+
+
 def body_node_positions(phi: np.ndarray, cell_mass: np.ndarray, dxi: np.ndarray) -> np.ndarray:
     """Cell-edge positions relative to the barycentre of bodies with stretch ``phi`` (B, K, C) on cells
     of reference widths ``dxi`` (C,) and masses ``cell_mass`` (B, C): shape (B, K, C + 1), m."""
-    B, K, _ = phi.shape
-    x = np.concatenate([np.zeros((B, K, 1)), np.cumsum(phi * dxi, axis=2)], axis=2)
-    xbar = (cell_mass[:, None, :] * 0.5 * (x[:, :, 1:] + x[:, :, :-1])).sum(axis=2) / cell_mass.sum(axis=1)[:, None]
-    return x - xbar[:, :, None]
+    phi, cell_mass, dxi = (np.ascontiguousarray(a, dtype=float) for a in (phi, cell_mass, dxi))
+    out = np.empty(phi.shape[:2] + (phi.shape[2] + 1,))
+    _body_rows(phi, cell_mass, dxi, out)
+    return out
+
+
+class _BodyFields(NamedTuple):
+    """What the compiled body sampler reads (``sample_bodies``' arguments, C-contiguous float64)."""
+
+    period: np.ndarray
+    dxi: np.ndarray
+    cell_mass: np.ndarray
+    phi: np.ndarray
+    mu_plus: np.ndarray
+    mu_minus: np.ndarray
+    c_plus: np.ndarray
+    c_minus: np.ndarray
+    load: np.ndarray
+
+
+class _BodyArrays(NamedTuple):
+    """The solver arrays of B bodies of C cells on N steps, P = C midpoint contacts (viscous friction) or
+    none; ``SampledCrawler``'s fields of the same names, with ``finite`` (B,): 1 where a gait's arrays
+    did not overflow float64, else 0."""
+
+    z: np.ndarray  # (B, N + 1, C + 1): the cell edges, tracked
+    ramp_wa: np.ndarray  # (B, N, C) each: the ramps' ends' slip offsets and dry forces
+    ramp_wb: np.ndarray
+    ramp_mu_plus: np.ndarray
+    ramp_mu_minus: np.ndarray
+    z_mid: np.ndarray  # (B, N + 1, P): the midpoint contacts
+    w: np.ndarray  # (B, N, P) each
+    c_plus: np.ndarray
+    c_minus: np.ndarray
+    zero: np.ndarray
+    psi_scale: np.ndarray
+    load: np.ndarray  # (B, N)
+    h: np.ndarray  # (B, N)
+    mass: np.ndarray  # (B,)
+    period: np.ndarray  # (B,)
+    finite: np.ndarray  # (B,)
+
+
+@njit(cache=True, nogil=True)
+def _body_block(start, stop, f, out):
+    """The solver arrays of bodies ``start ... stop - 1`` (``_BodyFields``) into ``out`` (``_BodyArrays``);
+    run on every thread by ``_threads.run_blocks``. Scalar loops only: whole-array expressions in a
+    kernel cost seconds of compilation."""
+    N, C, P = out.ramp_wa.shape[1], out.ramp_wa.shape[2], out.w.shape[2]
+    for b in range(start, stop):
+        total = 0.0
+        for c in range(C):
+            total += f.cell_mass[b, c]
+        z = out.z[b]
+        for k in range(N + 1):
+            body_row(f.phi[b, k], f.cell_mass[b], f.dxi, total, z[k])
+        h = f.period[b] / N
+        finite = np.isfinite(total) and np.isfinite(h)
+        for k in range(N):
+            out.load[b, k] = f.load[b, k]
+            out.h[b, k] = h
+            finite = finite and np.isfinite(f.load[b, k])
+            for c in range(C):
+                wa = out.ramp_wa[b, k, c] = (z[k + 1, c] - z[k, c]) / h
+                wb = out.ramp_wb[b, k, c] = (z[k + 1, c + 1] - z[k, c + 1]) / h
+                mp = out.ramp_mu_plus[b, k, c] = f.mu_plus[b, k, c] * f.dxi[c]
+                mm = out.ramp_mu_minus[b, k, c] = f.mu_minus[b, k, c] * f.dxi[c]
+                finite = finite and np.isfinite(wa) and np.isfinite(wb) and np.isfinite(mp) and np.isfinite(mm)
+        for k in range(N + 1):
+            for c in range(P):
+                out.z_mid[b, k, c] = 0.5 * (z[k, c + 1] + z[k, c])
+        for k in range(N):
+            for c in range(P):
+                w = out.w[b, k, c] = (out.z_mid[b, k + 1, c] - out.z_mid[b, k, c]) / h
+                cp = out.c_plus[b, k, c] = f.c_plus[b, k, c] * f.dxi[c]
+                cm = out.c_minus[b, k, c] = f.c_minus[b, k, c] * f.dxi[c]
+                out.zero[b, k, c] = 0.0
+                out.psi_scale[b, k, c] = 1.0
+                finite = finite and np.isfinite(w) and np.isfinite(cp) and np.isfinite(cm)
+        out.mass[b] = total
+        out.period[b] = f.period[b]
+        out.finite[b] = 1.0 if finite else 0.0
 
 
 def sample_bodies(
@@ -480,34 +586,40 @@ def sample_bodies(
     load: np.ndarray,
 ) -> SampledCrawler:
     """The sampled batch of B continuous bodies: the one path ``ContinuousCrawler.sample`` and the body
-    gait space share. Ramp cells carry the dry friction, viscous friction acts at cell midpoints.
+    gait space share, one compiled pass per body into one allocation (``_body_block``). Ramp cells carry
+    the dry friction, viscous friction acts at cell midpoints (left out where no body has any: the table
+    and the step cost are then the ramps' alone).
 
     Args:
         period: (B,), s. t: step ends (N + 1,), s, equally spaced (bodies have no kinks on the grid).
         dxi: reference cell widths (C,), m.
         cell_mass: (B, C), kg. phi: stretch at ``t``, (B, N + 1, C).
-        mu_plus, mu_minus, c_plus, c_minus: friction per unit length at mid-step, (B, N, C).
+        mu_plus, mu_minus: dry friction per unit length at mid-step, (B, N, C), non-negative.
+        c_plus, c_minus: viscous friction per unit length at mid-step, non-negative, broadcastable to (B, N, C)
+            (a scalar 0 for bodies without).
         load: total load at mid-step (gravity included), (B, N), N.
+
+    Raises:
+        ValueError: where the forces or slip offsets overflow float64.
     """
-    z = body_node_positions(phi, cell_mass, dxi)
-    cols = [c * dxi for c in (mu_plus, mu_minus, c_plus, c_minus)]
-    zmid = 0.5 * (z[:, :, 1:] + z[:, :, :-1])
-    if not (cols[2].any() or cols[3].any()):
-        # without viscous friction the midpoint contacts do nothing: leave them out (the table and the
-        # step cost are then the ramps' alone)
-        zmid = zmid[:, :, :0]
-        cols[2], cols[3] = cols[2][:, :, :0], cols[3][:, :, :0]
-    zero = np.zeros_like(cols[2])
+    B, C, N = phi.shape[0], phi.shape[2], t.shape[0] - 1
+    viscous = bool(np.any(c_plus) or np.any(c_minus))
+    c_plus, c_minus = (np.broadcast_to(c, (B, N, C)) if viscous else np.zeros((0, 0, 0)) for c in (c_plus, c_minus))
+    given = (period, dxi, cell_mass, phi, mu_plus, mu_minus, c_plus, c_minus, load)
+    f = _BodyFields(*(np.ascontiguousarray(a, dtype=float) for a in given))
+    P = C if viscous else 0
+    cells, contacts = (B, N, C), (B, N, P)
+    arrays = one_allocation(
+        {"z": (B, N + 1, C + 1), **dict.fromkeys(("ramp_wa", "ramp_wb", "ramp_mu_plus", "ramp_mu_minus"), cells),
+         "z_mid": (B, N + 1, P), **dict.fromkeys(("w", "c_plus", "c_minus", "zero", "psi_scale"), contacts),
+         "load": (B, N), "h": (B, N), "mass": (B,), "period": (B,), "finite": (B,)}
+    )  # fmt: skip
+    out = _BodyArrays(**arrays)
+    run_blocks(_body_block, B, (f, out), min_rows=4)
+    if not out.finite.all():
+        raise ValueError("the bodies' forces or slip offsets overflow float64: density, friction or stretch too extreme")
     return build_sampled(
-        period,
-        cell_mass.sum(axis=1),
-        load,
-        zmid,
-        zero,
-        zero,
-        cols[2],
-        cols[3],
-        ramp_z=(z[:, :, :-1], z[:, :, 1:]),
-        ramp_mu=(cols[0], cols[1]),
-        z_tracked=z,
-    )
+        out.period, out.mass, out.load, out.z_mid, out.zero, out.zero, out.c_plus, out.c_minus, out.psi_scale,
+        ramp_w=(out.ramp_wa, out.ramp_wb), ramp_mu=(out.ramp_mu_plus, out.ramp_mu_minus), z_tracked=out.z, w=out.w,
+        h=out.h, validate=False,
+    )  # fmt: skip

@@ -15,6 +15,7 @@ with a leading batch axis of G gaits of the same structure. On step k,
 from __future__ import annotations
 
 import math
+import operator
 from collections.abc import Sequence
 from dataclasses import dataclass, fields
 from functools import cached_property
@@ -23,6 +24,9 @@ import numpy as np
 
 from . import _kernels as K
 from . import validation as check
+
+# Raw's arrays by position, its two markers (its last fields) by name: were they not last, building one raises
+_RAW_ARRAYS = operator.attrgetter(*(name for name in K.Raw._fields if name not in ("stribeck", "general")))
 
 __all__ = ["SampledCrawler", "build_sampled", "one_allocation", "stack_sampled"]
 
@@ -131,17 +135,16 @@ class SampledCrawler:
 
     @cached_property
     def _raw(self) -> K.Raw:
-        markers = self._paths
-        arrays = {name: getattr(self, name) for name in K.Raw._fields if name not in markers}
-        return K.Raw(**arrays, **markers)
+        return K.Raw(*_RAW_ARRAYS(self), **self._paths)
 
     @cached_property
     def _paths(self) -> dict[str, bool | None]:
         """``Raw.stribeck`` and ``Raw.general`` by name: whether the batch may need the Stribeck path (a
         contact with a table) and the general one (ramp cells, or a contact with a viscous part but no
         dry one, which the table folds into its affine part); None where not."""
-        stribeck = True if np.any(self.psi_n > 0) else None
-        viscous = self.c_plus.any() or self.c_minus.any()  # a dry batch stops here (the full test costs 5x)
+        stribeck = True if self.psi_n.any() else None  # counts are >= 0
+        # a dry batch stops here (the full test costs 5x); a chain's sampler passes one array of zeros for both
+        viscous = self.c_plus.any() or (self.c_minus is not self.c_plus and self.c_minus.any())
         folded = viscous and np.any((self.mu_plus + self.mu_minus <= 0.0) & ((self.c_plus != 0.0) | (self.c_minus != 0.0)))
         return {"stribeck": stribeck, "general": True if self.ramp_wa.shape[2] > 0 or folded else None}
 
@@ -261,6 +264,7 @@ def build_sampled(
     ramp_mu: tuple[np.ndarray, np.ndarray] | None = None,
     z_tracked: np.ndarray | None = None,
     w: np.ndarray | None = None,
+    ramp_w: tuple[np.ndarray, np.ndarray] | None = None,
     h: np.ndarray | None = None,
     kink: np.ndarray | None = None,
     validate: bool = True,
@@ -280,6 +284,8 @@ def build_sampled(
         z_tracked: points reported in trajectories, (G, N + 1, Q); defaults to the contacts.
         w: the contacts' slip offsets (mean rates of ``z_contacts`` over each step, m/s, shape
             (G, N, P)) when known more exactly than by differencing ``z_contacts``.
+        ramp_w: the ramp cells' ends' slip offsets (mean rates of ``ramp_z`` over each step, m/s, each
+            (G, N, R)) when already computed (``ramp_z`` is then not needed).
         h: step lengths, s, shape (G, N); default ``period / N``.
         kink: kinks of the shape at step starts, shape (G, N); default none.
         validate: check every array (``SampledCrawler``); False only for arrays valid by construction
@@ -296,7 +302,7 @@ def build_sampled(
     if psi_scale is None:
         psi_scale = np.ones((G, N, P))
     psi_u, psi_v, psi_n = _packed_stribeck_tables(psi_tables, G, P)
-    wa, wb, rmp, rmm = _ramp_arrays(ramp_z, ramp_mu, h)
+    wa, wb, rmp, rmm = _ramp_arrays(ramp_z, ramp_mu, h, ramp_w)
     arrays = dict(
         period=period,
         mass=np.asarray(mass, dtype=float),
@@ -349,14 +355,17 @@ def _unchecked(arrays: dict[str, np.ndarray]) -> SampledCrawler:
     return sampled
 
 
-def _ramp_arrays(ramp_z, ramp_mu, h: np.ndarray) -> tuple[np.ndarray, ...]:
-    """The ramp cells' slip offsets at both ends (mean rates of ``ramp_z`` over each step, m/s) and their
-    dry forces (N), each (G, N, R); R = 0 without ramps."""
-    if ramp_z is None:
+def _ramp_arrays(ramp_z, ramp_mu, h: np.ndarray, ramp_w=None) -> tuple[np.ndarray, ...]:
+    """The ramp cells' slip offsets at both ends (mean rates of ``ramp_z`` over each step, m/s, or
+    ``ramp_w`` as given) and their dry forces (N), each (G, N, R); R = 0 without ramps."""
+    if ramp_z is None and ramp_w is None:
         empty = np.zeros(h.shape + (0,))
         return empty, empty, empty, empty
-    wa = np.diff(ramp_z[0], axis=1) / h[:, :, None]
-    wb = np.diff(ramp_z[1], axis=1) / h[:, :, None]
+    if ramp_w is not None:
+        wa, wb = ramp_w
+    else:
+        wa = np.diff(ramp_z[0], axis=1) / h[:, :, None]
+        wb = np.diff(ramp_z[1], axis=1) / h[:, :, None]
     rmp, rmm = (np.ascontiguousarray(a, dtype=float) for a in ramp_mu)
     return wa, wb, rmp, rmm
 

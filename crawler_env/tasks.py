@@ -169,11 +169,14 @@ class TaskResult:
 
     def info(self) -> dict[str, np.ndarray]:
         """The fields as an info dict of arrays (a vector env's info)."""
-        return {f.name: getattr(self, f.name) for f in fields(self) if f.name != "reward"}
+        return {name: getattr(self, name) for name in _INFO_FIELDS}
 
     def item(self, g: int) -> dict:
         """Gait g's fields as Python scalars (a single env's info)."""
-        return {k: v[g].item() for k, v in self.info().items()}
+        return {name: getattr(self, name)[g].item() for name in _INFO_FIELDS}
+
+
+_INFO_FIELDS = tuple(f.name for f in fields(TaskResult) if f.name != "reward")
 
 
 @dataclass(frozen=True)

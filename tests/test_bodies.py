@@ -8,7 +8,7 @@ import dataclasses
 
 import numpy as np
 import pytest
-from hypothesis import given
+from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
@@ -133,3 +133,46 @@ def test_body_is_second_order_in_the_step(cells, action):
     err = np.array([abs(ce.limit_cycle(body, n_steps=int(k)).average_velocity - ref) for k in n])
     order = -np.polyfit(np.log(n), np.log(err), 1)[0]
     assert order >= 1.8, (order, err)
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    st.integers(1, 4), st.integers(4, 12), st.integers(1, 9), st.booleans(), st.integers(0, 2**32 - 1)
+)  # fmt: skip
+def test_the_compiled_body_sampler_writes_the_definitions(B, N, C, viscous, seed):
+    # models.sample_bodies against the formulas written out with numpy: edges x = cumsum(phi dxi) made
+    # relative to the barycentre of the cells' midpoints, ramp slip offsets = the ends' rates over a step,
+    # forces per cell = per unit length times the width; midpoint contacts only where there is viscosity
+    rng = np.random.default_rng(seed)
+    period = rng.uniform(0.2, 2.0, B)
+    t = np.linspace(0.0, 1.0, N + 1)  # only N is read from t: the steps are period / N
+    dxi = rng.uniform(0.01, 0.1, C)
+    cell_mass = rng.uniform(0.1, 2.0, (B, C))
+    phi = rng.uniform(0.5, 1.5, (B, N + 1, C))
+    mu_p, mu_m = rng.uniform(0, 1, (2, B, N, C))
+    c_p, c_m = rng.uniform(0, 1, (2, B, N, C)) if viscous else (0.0, 0.0)
+    load = rng.uniform(-1, 1, (B, N))
+    s = ce.models.sample_bodies(period, t, dxi, cell_mass, phi, mu_p, mu_m, c_p, c_m, load)
+
+    x = np.concatenate([np.zeros((B, N + 1, 1)), np.cumsum(phi * dxi, axis=2)], axis=2)
+    xbar = (cell_mass[:, None, :] * 0.5 * (x[:, :, 1:] + x[:, :, :-1])).sum(axis=2) / cell_mass.sum(axis=1)[:, None]
+    z = x - xbar[:, :, None]
+    h = (period / N)[:, None]
+    close = dict(rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(s.z, z, **close)
+    np.testing.assert_allclose(s.ramp_wa, np.diff(z[:, :, :-1], axis=1) / h[:, :, None], **close)
+    np.testing.assert_allclose(s.ramp_wb, np.diff(z[:, :, 1:], axis=1) / h[:, :, None], **close)
+    np.testing.assert_array_equal(s.ramp_mu_plus, mu_p * dxi)
+    np.testing.assert_array_equal(s.ramp_mu_minus, mu_m * dxi)
+    np.testing.assert_allclose(s.mass, cell_mass.sum(axis=1), rtol=1e-14)
+    np.testing.assert_array_equal(s.h, np.repeat(h, N, axis=1))
+    np.testing.assert_array_equal(s.load, load)
+    assert s.w.shape == (B, N, C if viscous else 0)
+    if viscous:
+        zmid = 0.5 * (z[:, :, 1:] + z[:, :, :-1])
+        np.testing.assert_allclose(s.w, np.diff(zmid, axis=1) / h[:, :, None], **close)
+        np.testing.assert_array_equal(s.c_plus, c_p * dxi)
+        np.testing.assert_array_equal(s.c_minus, c_m * dxi)
+        assert not s.mu_plus.any() and np.all(s.psi_scale == 1.0)
+    # the arrays skip SampledCrawler's checks (built with validate=False): they pass them
+    ce.sampled.SampledCrawler(**{f.name: getattr(s, f.name) for f in dataclasses.fields(s)})

@@ -7,6 +7,7 @@ import pytest
 
 import crawler_env as ce
 from crawler_env import examples as ex
+from crawler_env.body_gaits import BodyGaitSpace
 from crawler_env.gaits import DiscreteGaitSpace
 
 T = 1.0
@@ -188,3 +189,16 @@ def test_gait_space_sampling_refuses_what_would_reach_the_kernels_non_finite(spa
     space = DiscreteGaitSpace(**space_kwargs)
     with pytest.raises(ValueError, match=match):
         space.sample(np.zeros((2, space.dim)), context, n_steps)
+
+
+@pytest.mark.parametrize(
+    ("space_kwargs", "context"),
+    [({"density": 1e305}, [0.0, 1.0, 1e10]), ({"mu_forward": 1e307}, [0.0, 1e10, 1.0])],
+)
+def test_body_space_sampling_refuses_forces_or_slip_offsets_that_overflow(space_kwargs, context):
+    # the compiled body sampler's arrays skip SampledCrawler's checks too: it flags every overflow itself
+    space = BodyGaitSpace(cells=6, **space_kwargs)
+    good = space.sample(np.zeros((2, space.dim)), None, 16)
+    assert np.isfinite(good.ramp_wa).all() and np.isfinite(good.ramp_mu_plus).all()
+    with pytest.raises(ValueError, match="overflow float64"):
+        space.sample(np.zeros((2, space.dim)), context, 16)
