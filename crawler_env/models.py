@@ -608,6 +608,11 @@ def sample_bodies(
     given = (period, dxi, cell_mass, phi, mu_plus, mu_minus, c_plus, c_minus, load)
     f = _BodyFields(*(np.ascontiguousarray(a, dtype=float) for a in given))
     P = C if viscous else 0
+    # the kernel indexes unchecked: every array must have its shape
+    expected = _BodyFields((B,), (C,), (B, C), (B, N + 1, C), (B, N, C), (B, N, C), (B, N, P), (B, N, P), (B, N))
+    for name, array, shape in zip(_BodyFields._fields, f, expected):
+        if array.shape != shape and not (name.startswith("c_") and P == 0):
+            raise ValueError(f"sample_bodies: {name} must have shape {shape}, got {array.shape}")
     cells, contacts = (B, N, C), (B, N, P)
     arrays = one_allocation(
         {"z": (B, N + 1, C + 1), **dict.fromkeys(("ramp_wa", "ramp_wb", "ramp_mu_plus", "ramp_mu_minus"), cells),

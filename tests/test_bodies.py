@@ -176,3 +176,14 @@ def test_the_compiled_body_sampler_writes_the_definitions(B, N, C, viscous, seed
         assert not s.mu_plus.any() and np.all(s.psi_scale == 1.0)
     # the arrays skip SampledCrawler's checks (built with validate=False): they pass them
     ce.sampled.SampledCrawler(**{f.name: getattr(s, f.name) for f in dataclasses.fields(s)})
+
+
+def test_the_body_sampler_refuses_arrays_of_the_wrong_shape():
+    # its kernel indexes unchecked: a stretch on another grid than t's must not reach it
+    t, dxi, cell_mass = np.linspace(0.0, 1.0, 9), np.full(3, 0.1), np.ones((1, 3))
+    phi, mu, load = np.ones((1, 9, 3)), np.ones((1, 8, 3)), np.zeros((1, 8))
+    ce.models.sample_bodies(np.ones(1), t, dxi, cell_mass, phi, mu, mu, 0.0, 0.0, load)  # the shapes that fit
+    with pytest.raises(ValueError, match="phi must have shape"):
+        ce.models.sample_bodies(np.ones(1), t, dxi, cell_mass, phi[:, :7], mu, mu, 0.0, 0.0, load)
+    with pytest.raises(ValueError, match="load must have shape"):
+        ce.models.sample_bodies(np.ones(1), t, dxi, cell_mass, phi, mu, mu, 0.0, 0.0, load[:, :4])
