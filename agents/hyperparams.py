@@ -95,13 +95,32 @@ SCHEDULED = ("learning_rate", "clip_range")
 """Hyperparameters that may be given as the zoo's ``"lin_<value>"``: linear from value to 0 over training."""
 
 
-def sb3_kwargs(hyperparams: dict[str, Any], n_actions: int) -> dict[str, Any]:
-    """Keyword arguments for the SB3 constructor: the zoo-style ``noise_type``/``noise_std`` become an action
-    noise, and ``"lin_<value>"`` (``learning_rate``, ``clip_range``) SB3's ``LinearSchedule(value, 0, 1)``, as
-    rl-zoo3 reads the same files.
+ACTIVATIONS = ("Tanh", "ReLU", "LeakyReLU", "ELU", "GELU", "SiLU")
+"""Names ``policy_kwargs.activation_fn`` may be given as (``"ReLU"`` or the zoo's ``"nn.ReLU"``): torch.nn's classes."""
+
+
+def activation(name: str) -> type:
+    """The ``torch.nn`` activation class of this name (``"ReLU"``, ``"nn.ReLU"``; one of ``ACTIVATIONS``).
 
     Raises:
-        ValueError: for a string that is not ``"lin_<number>"``.
+        ValueError: for another name.
+    """
+    bare = name.removeprefix("nn.")
+    if bare not in ACTIVATIONS:
+        raise ValueError(f"activation_fn {name!r}: choose one of {list(ACTIVATIONS)} (or 'nn.<name>')")
+    import torch.nn
+
+    return getattr(torch.nn, bare)
+
+
+def sb3_kwargs(hyperparams: dict[str, Any], n_actions: int) -> dict[str, Any]:
+    """Keyword arguments for the SB3 constructor: the zoo-style ``noise_type``/``noise_std`` become an action
+    noise, ``"lin_<value>"`` (``learning_rate``, ``clip_range``) SB3's ``LinearSchedule(value, 0, 1)``, and a
+    ``policy_kwargs.activation_fn`` named by a string (``"nn.ReLU"``) torch's class, as rl-zoo3 reads the same
+    files.
+
+    Raises:
+        ValueError: for a string that is not ``"lin_<number>"``, an unknown activation name.
     """
     kwargs = dict(hyperparams)
     for key in SCHEDULED:
@@ -117,6 +136,11 @@ def sb3_kwargs(hyperparams: dict[str, Any], n_actions: int) -> dict[str, Any]:
             if initial is None:
                 raise ValueError(f"{key} {value!r}: give a number or 'lin_<number>' (linear to 0)")
             kwargs[key] = LinearSchedule(initial, 0.0, 1.0)
+    if isinstance(kwargs.get("policy_kwargs"), dict):
+        kwargs["policy_kwargs"] = {**kwargs["policy_kwargs"]}
+        pk = kwargs["policy_kwargs"]
+        if isinstance(pk.get("activation_fn"), str):
+            pk["activation_fn"] = activation(pk["activation_fn"])
     noise, std = kwargs.pop("noise_type", None), kwargs.pop("noise_std", None)
     if noise is not None:
         import numpy as np

@@ -71,7 +71,7 @@ class TrainOptions:
         default_factory=dict,
         metadata={
             "help": "overrides of --algo's defaults on --env (agents/hyperparams.py), e.g. '{\"ent_coef\": 0.01}'; "
-            "policy_kwargs entries update the default's"
+            "policy_kwargs entries update the default's (an activation_fn by name, e.g. \"nn.ReLU\")"
         },
     )
 
@@ -85,6 +85,8 @@ class TrainOptions:
         unknown = sorted(set(self.hyperparams) - set(accepted))
         if unknown:
             raise ValueError(f"unknown {self.algo} hyperparameters {unknown}; choose among {sorted(accepted)}")
+        if self.algo in SB3_ALGORITHMS:  # schedules, noise and activation names resolve (or raise) before training
+            sb3_kwargs(hyperparams_for(self.env, self.algo, self.hyperparams), 1)
         if self.timesteps < 0 or self.n_envs < 1 or self.eval_freq < 1 or self.checkpoint_freq < 1:
             raise ValueError("n_envs, eval_freq and checkpoint_freq must be positive, timesteps >= 0 (0: the env's default)")
         if self.timesteps == 0:  # resolved here, so metrics.json and every baseline see the budget actually spent
@@ -436,7 +438,7 @@ def _metrics(opts: TrainOptions, learned: GaitReport, baselines: dict, curve, se
             "times": "s (seconds, timings, the learning curves' third column)",
             "evaluations": "gait evaluations = env steps (the learning curves' first column)",
         },
-        "options": asdict(opts),
+        "options": _jsonable(asdict(opts)),  # a Python-API value (an activation class) by its repr
         "learned": {
             "guaranteed_velocity": learned.guaranteed_velocity,
             "velocity_range": learned.velocity_range,

@@ -119,6 +119,28 @@ def test_hyperparams_override_reaches_the_model_and_metrics_and_bad_keys_fail_fi
         train.parse_args(["--hyperparams", "[1]"])
 
 
+@pytest.mark.parametrize("activation", ["nn.ReLU", "torch-class"])
+def test_an_activation_by_name_or_by_class_reaches_the_policy_and_metrics_json(tmp_path, capsys, activation):
+    # the zoo's "nn.ReLU" from the command line, a torch class through the Python API: both train and write
+    import torch
+
+    out = tmp_path / "act"
+    value = torch.nn.ReLU if activation == "torch-class" else activation
+    opts = TrainOptions(
+        timesteps=64, n_envs=2, baselines=False, progress_bar=False, animation=False, out=str(out), context_budget=0,
+        hyperparams={"policy_kwargs": {"activation_fn": value}},
+    )  # fmt: skip
+    metrics = train.train(opts)
+    from stable_baselines3 import PPO
+
+    assert PPO.load(out / "model.zip").policy.activation_fn is torch.nn.ReLU
+    recorded = json.loads((out / "metrics.json").read_text())["hyperparameters"]["ppo"]["policy_kwargs"]["activation_fn"]
+    assert "ReLU" in recorded and metrics["options"]["hyperparams"]["policy_kwargs"]["activation_fn"] == recorded
+    bad = tmp_path / "bad"
+    assert train.main(["--hyperparams", '{"policy_kwargs": {"activation_fn": "relu6"}}', "--out", str(bad)]) == 2
+    assert "activation_fn 'relu6': choose one of" in capsys.readouterr().err and not bad.exists()
+
+
 def test_hyperparams_overrides_only_reach_the_algorithm_run():
     from agents.training import _hyperparams
 
