@@ -19,8 +19,9 @@ GRIP_COLOURS = ("tab:green", "tab:red", "tab:cyan", "tab:gray", "gold", "navy")
 
 
 def _below(ax, ncol: int = 3) -> None:
-    """A legend under the axes, off the curves."""
-    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=ncol, fontsize=7, frameon=False)
+    """A legend under the axes, off the curves (none for a panel without labelled curves)."""
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=ncol, fontsize=7, frameon=False)
 
 
 def _gait_panels(ax, fig, gait) -> None:

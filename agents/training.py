@@ -71,7 +71,7 @@ class TrainOptions:
         default_factory=dict,
         metadata={
             "help": "overrides of --algo's defaults on --env (agents/hyperparams.py), e.g. '{\"ent_coef\": 0.01}'; "
-            "policy_kwargs entries update the default's (an activation_fn by name, e.g. \"nn.ReLU\")"
+            'policy_kwargs entries update the default\'s (an activation_fn by name, e.g. "nn.ReLU")'
         },
     )
 

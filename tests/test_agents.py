@@ -128,7 +128,7 @@ def test_an_activation_by_name_or_by_class_reaches_the_policy_and_metrics_json(t
     value = torch.nn.ReLU if activation == "torch-class" else activation
     opts = TrainOptions(
         timesteps=64, n_envs=2, baselines=False, progress_bar=False, animation=False, out=str(out), context_budget=0,
-        hyperparams={"policy_kwargs": {"activation_fn": value}},
+        hyperparams={"batch_size": 64, "policy_kwargs": {"activation_fn": value}},
     )  # fmt: skip
     metrics = train.train(opts)
     from stable_baselines3 import PPO
