@@ -136,11 +136,9 @@ def sb3_kwargs(hyperparams: dict[str, Any], n_actions: int) -> dict[str, Any]:
             if initial is None:
                 raise ValueError(f"{key} {value!r}: give a number or 'lin_<number>' (linear to 0)")
             kwargs[key] = LinearSchedule(initial, 0.0, 1.0)
-    if isinstance(kwargs.get("policy_kwargs"), dict):
-        kwargs["policy_kwargs"] = {**kwargs["policy_kwargs"]}
-        pk = kwargs["policy_kwargs"]
-        if isinstance(pk.get("activation_fn"), str):
-            pk["activation_fn"] = activation(pk["activation_fn"])
+    pk = kwargs.get("policy_kwargs")
+    if isinstance(pk, dict) and isinstance(pk.get("activation_fn"), str):
+        kwargs["policy_kwargs"] = {**pk, "activation_fn": activation(pk["activation_fn"])}
     noise, std = kwargs.pop("noise_type", None), kwargs.pop("noise_std", None)
     if noise is not None:
         import numpy as np

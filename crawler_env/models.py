@@ -603,15 +603,14 @@ def sample_bodies(
         ValueError: where the forces or slip offsets overflow float64.
     """
     B, C, N = phi.shape[0], phi.shape[2], t.shape[0] - 1
-    viscous = bool(np.any(c_plus) or np.any(c_minus))
-    c_plus, c_minus = (np.broadcast_to(c, (B, N, C)) if viscous else np.zeros((0, 0, 0)) for c in (c_plus, c_minus))
+    P = C if np.any(c_plus) or np.any(c_minus) else 0  # the midpoint contacts, only where there is viscosity
+    c_plus, c_minus = (np.broadcast_to(c, (B, N, C))[:, :, :P] for c in (c_plus, c_minus))
     given = (period, dxi, cell_mass, phi, mu_plus, mu_minus, c_plus, c_minus, load)
     f = _BodyFields(*(np.ascontiguousarray(a, dtype=float) for a in given))
-    P = C if viscous else 0
     # the kernel indexes unchecked: every array must have its shape
     expected = _BodyFields((B,), (C,), (B, C), (B, N + 1, C), (B, N, C), (B, N, C), (B, N, P), (B, N, P), (B, N))
     for name, array, shape in zip(_BodyFields._fields, f, expected):
-        if array.shape != shape and not (name.startswith("c_") and P == 0):
+        if array.shape != shape:
             raise ValueError(f"sample_bodies: {name} must have shape {shape}, got {array.shape}")
     cells, contacts = (B, N, C), (B, N, P)
     arrays = one_allocation(
