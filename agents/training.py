@@ -338,6 +338,9 @@ def train(opts: TrainOptions) -> dict[str, Any]:
     TensorBoard logs) into ``out``. Options are checked before anything is written; a run that fails
     before its first checkpoint leaves nothing behind; every file is written atomically."""
     opts.validate()
+    # a training run's thousands of gait evaluations dwarf the compilation: the Python tier's budget
+    # would only delay it (measured: +8 s on the default run from an empty cache)
+    crawler_env.set_interpret_seconds(0.0)
     existed = Path(opts.out).exists()
     out = prepare_output(opts)
     try:

@@ -2,10 +2,13 @@
 (``gait_task``: the first ``GaitTask.evaluate`` of 64 default gaits instead, what an env meets first).
 
 Each run is a new Python process with its own empty ``NUMBA_CACHE_DIR``, so it pays every compile the
-call needs. With ``--compare PATH`` (another checkout, e.g. ``git worktree add /tmp/old <rev>``) the two
-trees run alternately, which is the only fair comparison on a noisy machine.
+call needs, or runs it in Python (``crawler_env._tiers``) within its ``CRAWLER_ENV_INTERPRET_SECONDS``:
+``--budgets default,0`` runs each case with the default budget and with 0 (compile at once, the baseline)
+alternately. With ``--compare PATH`` (another checkout, e.g. ``git worktree add /tmp/old <rev>``) the two
+trees run alternately too, which is the only fair comparison on a noisy machine.
 
-    python benchmarks/bench_cold_start.py [--crawlers default_crawler,gait_task,body_dry,ex_strib] [--runs 2] [--compare PATH]
+    python benchmarks/bench_cold_start.py [--crawlers default_crawler,gait_task,body_dry,ex_strib] [--runs 2]
+        [--budgets default,0] [--compare PATH]
 """
 
 from __future__ import annotations
@@ -33,37 +36,48 @@ if {name!r} == "gait_task":  # what an env or train.py hits first: a batch of th
     GaitTask(space).evaluate(np.random.default_rng(0).uniform(-1, 1, (64, space.dim)))
 else:
     ce.limit_cycle(examples.{name}(cells=24) if {name!r} == "body_dry" else examples.{name}())
-print(time.perf_counter() - t, time.process_time())
+from crawler_env import _tiers
+print(time.perf_counter() - t, time.process_time(), _tiers.counts["interpreted"], _tiers.counts["rerun"])
 """
 
 
-def cold_run(root: Path, name: str) -> tuple[float, float]:
-    """(wall, CPU) seconds of one fresh process solving ``examples.<name>()`` from an empty cache."""
+def cold_run(root: Path, name: str, budget: str = "default") -> tuple[float, float, str]:
+    """(wall, CPU) seconds of one fresh process solving ``examples.<name>()`` from an empty cache, and the
+    tier it ran in (``budget``: ``CRAWLER_ENV_INTERPRET_SECONDS``, or ``"default"``)."""
     with tempfile.TemporaryDirectory() as cache:
-        env = dict(os.environ, NUMBA_CACHE_DIR=cache, PYTHONPATH=str(root))
+        env = {k: v for k, v in os.environ.items() if k != "CRAWLER_ENV_INTERPRET_SECONDS"}
+        env |= dict(NUMBA_CACHE_DIR=cache, PYTHONPATH=str(root))
+        if budget != "default":
+            env["CRAWLER_ENV_INTERPRET_SECONDS"] = budget
         code = CODE.format(root=str(root), name=name)
         # run from the cache folder: the current directory must not put another checkout first on sys.path
         out = subprocess.run([sys.executable, "-c", code], env=env, cwd=cache, capture_output=True, text=True, check=True)
-    wall, cpu = map(float, out.stdout.split())
-    return wall, cpu
+    fields = out.stdout.split()
+    wall, cpu = map(float, fields[:2])
+    ran, rerun = (int(f) for f in fields[2:4]) if len(fields) >= 4 else (0, 0)  # a tree without the Python tier
+    tier = "compiled" if not ran else "python" if not rerun else "python, then compiled"
+    return wall, cpu, tier
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--crawlers", default="default_crawler,gait_task,body_dry,ex_strib")
     parser.add_argument("--runs", type=int, default=2)
+    parser.add_argument("--budgets", default="default", help="CRAWLER_ENV_INTERPRET_SECONDS values, run alternately")
     parser.add_argument("--compare", type=Path, default=None, help="another checkout, run alternately")
     args = parser.parse_args()
     trees = {"this tree": HERE} | ({"compare": args.compare.resolve()} if args.compare else {})
+    cases = [(label, root, b) for label, root in trees.items() for b in args.budgets.split(",")]
     for name in args.crawlers.split(","):
-        walls: dict[str, list[float]] = {label: [] for label in trees}
+        walls: dict[str, list[float]] = {}
         for _ in range(args.runs):
-            for label, root in trees.items():
-                wall, cpu = cold_run(root, name)
-                walls[label].append(wall)
-                print(f"{name:16s} {label:10s} import + first solve: {wall:6.1f} s wall, {cpu:6.1f} s CPU", flush=True)
-        for label, w in walls.items():
-            print(f"{name:16s} {label:10s} best {min(w):.1f} s, worst {max(w):.1f} s over {len(w)} runs")
+            for label, root, budget in cases:
+                wall, cpu, tier = cold_run(root, name, budget)
+                key = f"{label}, budget {budget}"
+                walls.setdefault(key, []).append(wall)
+                print(f"{name:16s} {key:26s} import + first solve: {wall:6.1f} s wall, {cpu:6.1f} s CPU ({tier})", flush=True)
+        for key, w in walls.items():
+            print(f"{name:16s} {key:26s} best {min(w):.1f} s, worst {max(w):.1f} s over {len(w)} runs")
 
 
 if __name__ == "__main__":

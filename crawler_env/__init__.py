@@ -6,6 +6,7 @@ periodic prescribed shape". ``import crawler_env`` does not import torch.
 """
 
 from . import _numba_cache  # noqa: F401  first: a read-only install gets a cache folder before any kernel is defined
+from ._tiers import interpret_seconds, set_interpret_seconds
 from .friction import (
     FrictionLaw,
     StribeckTable,
@@ -73,6 +74,8 @@ __all__ = [
     "Trajectory",
     "poincare",
     "simulate",
+    "interpret_seconds",
+    "set_interpret_seconds",
     "__version__",
 ]
 

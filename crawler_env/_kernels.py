@@ -1438,25 +1438,25 @@ def _max_events(P, R, S, stribeck):
     return n
 
 
+def _fresh_stribeck(stribeck, gait, P):
+    # where each Stribeck slip is in its table, rewritten by every evaluation of G; a gait without a
+    # Stribeck part in a batch with some runs the dry path and allocates nothing
+    cell = np.zeros(P, dtype=np.int64) if stribeck else gait.n_knots
+    knot = np.full(P, -1, dtype=np.int64) if stribeck else gait.n_knots
+    return Stribeck(gait.stribeck_scale, gait.knot_slip, gait.knot_psi, gait.n_knots, cell, knot)
+
+
 def _stribeck_state(stribeck, gait, P):
     """The ``Stribeck`` data of ``gait`` with fresh positions in its tables, or None for a gait of a
-    batch without Stribeck tables (``stribeck``: ``Gait.has_stribeck``; None then). Compiled only."""
-    raise NotImplementedError("_stribeck_state is compiled code (numba overload)")
+    batch without Stribeck tables (``stribeck``: ``Gait.has_stribeck``; None then)."""
+    return None if stribeck is None else _fresh_stribeck(stribeck, gait, P)
 
 
 @overload(_stribeck_state)
 def _stribeck_state_typed(stribeck, gait, P):
     if isinstance(stribeck, types.NoneType):
         return lambda stribeck, gait, P: None
-
-    def state(stribeck, gait, P):
-        # where each Stribeck slip is in its table, rewritten by every evaluation of G; a gait without a
-        # Stribeck part in a batch with some runs the dry path and allocates nothing
-        cell = np.zeros(P, dtype=np.int64) if stribeck else gait.n_knots
-        knot = np.full(P, -1, dtype=np.int64) if stribeck else gait.n_knots
-        return Stribeck(gait.stribeck_scale, gait.knot_slip, gait.knot_psi, gait.n_knots, cell, knot)
-
-    return state
+    return _fresh_stribeck
 
 
 @njit(cache=True, error_model="numpy")

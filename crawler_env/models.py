@@ -15,6 +15,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
+from . import _tiers
 from . import validation as check
 from ._threads import run_blocks
 from .friction import FrictionLaw
@@ -91,15 +92,17 @@ def chain_positions(lengths: np.ndarray, masses: np.ndarray) -> np.ndarray:
     m = np.ascontiguousarray(masses, dtype=float)
     rows = lengths.reshape(int(np.prod(lengths.shape[:-1])), lengths.shape[-1])  # (0,)-wide rows for one mass
     out = np.empty((rows.shape[0], m.size))
-    _chain_rows(rows, m, float(m.sum()), out)
+    _tiers.call(_chain_rows, rows, m, float(m.sum()), out)
     return out.reshape(lengths.shape[:-1] + (m.size,))
 
 
 def relative_to_barycentre(x: np.ndarray, masses: np.ndarray) -> np.ndarray:
     """Positions (or rates) of masses in any frame, shape (..., n), as seen from their barycentre."""
-    out = np.array(x, dtype=float, order="C")
+    x = np.ascontiguousarray(x, dtype=float)
     m = np.ascontiguousarray(masses, dtype=float)
-    _barycentric_rows(out.reshape(int(np.prod(out.shape[:-1])), m.size), m, float(m.sum()))
+    out = np.empty_like(x)
+    rows = (int(np.prod(x.shape[:-1])), m.size)
+    _tiers.call(_barycentric_rows, x.reshape(rows), m, float(m.sum()), out.reshape(rows))
     return out
 
 
@@ -133,9 +136,10 @@ def _chain_rows(lengths, masses, total, out):
 
 
 @njit(cache=True)
-def _barycentric_rows(x, masses, total):
+def _barycentric_rows(x, masses, total, out):
     for r in range(x.shape[0]):
-        barycentric_row(x[r], masses, total)
+        out[r] = x[r]
+        barycentric_row(out[r], masses, total)
 
 
 def _load_schedule(load: ScheduleLike, slope: float, mass: float, period: float) -> Schedule:
@@ -481,7 +485,9 @@ def body_row(phi, cell_mass, dxi, total, out):
 @njit(cache=True)
 def _body_rows(phi, cell_mass, dxi, out):
     for b in range(phi.shape[0]):
-        total = cell_mass[b].sum()
+        total = 0.0
+        for m in cell_mass[b]:  # in order, as numpy's pairwise ``sum`` would not (both tiers: ``_tiers``)
+            total += m
         for k in range(phi.shape[1]):
             body_row(phi[b, k], cell_mass[b], dxi, total, out[b, k])
 
@@ -491,7 +497,7 @@ def body_node_positions(phi: np.ndarray, cell_mass: np.ndarray, dxi: np.ndarray)
     of reference widths ``dxi`` (C,) and masses ``cell_mass`` (B, C): shape (B, K, C + 1), m."""
     phi, cell_mass, dxi = (np.ascontiguousarray(a, dtype=float) for a in (phi, cell_mass, dxi))
     out = np.empty(phi.shape[:2] + (phi.shape[2] + 1,))
-    _body_rows(phi, cell_mass, dxi, out)
+    _tiers.call(_body_rows, phi, cell_mass, dxi, out)
     return out
 
 

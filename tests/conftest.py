@@ -4,6 +4,9 @@ import os
 
 from hypothesis import HealthCheck, settings
 
+# every test runs the compiled kernels, as before they had a Python tier; tests/test_tiers.py runs both
+os.environ.setdefault("CRAWLER_ENV_INTERPRET_SECONDS", "0")
+
 settings.register_profile(
     "ci",
     max_examples=20,

@@ -1,0 +1,159 @@
+"""The kernels in two tiers: numba's machine code, and the very same functions run by Python.
+
+Compiling the kernels costs a fresh process with an empty cache 25-30 s (2-core VM) before its first
+kernel call returns, where Python runs the kernels' own source through one default limit cycle in
+0.05 s and one env step in 45 ms, bit for bit the compiled result: the kernels are scalar IEEE
+arithmetic with no fastmath and no reductions, so both tiers evaluate the same operations in the same
+order (``tests/test_tiers.py`` checks the identity on random crawlers of every friction family).
+
+So a call from Python into a kernel runs compiled when that kernel's machine code is in memory or in
+numba's cache, and otherwise in Python while this process has interpreted for less than
+``interpret_seconds()`` (default 5 s; ``CRAWLER_ENV_INTERPRET_SECONDS`` or ``set_interpret_seconds``):
+a process that needs little work never compiles, and one that needs much pays at most that budget on
+top of the compilation (a ski-rental rule). A call that runs out of the budget stops at its next
+integration step and runs compiled, as does one that fails in Python where numba's numpy error model
+gives inf or nan (``ZeroDivisionError``, ``math`` domain errors): every kernel called from Python
+writes its outputs from its inputs alone, so the rerun gives what a compiled call would have given.
+"""
+
+from __future__ import annotations
+
+import os
+import threading
+import time
+from collections import Counter
+from collections.abc import Callable
+from types import FunctionType
+
+import numpy as np
+from numba.core.dispatcher import Dispatcher
+
+__all__ = ["call", "interpret_seconds", "interpreted", "prefers_python", "set_interpret_seconds", "twin"]
+
+ENV_VAR = "CRAWLER_ENV_INTERPRET_SECONDS"
+_DEFAULT_SECONDS = 5.0
+# the integration step: every long computation goes through it, so a call past its budget stops there
+_CHECKPOINTS = frozenset({"_step"})
+
+FAILED = object()
+"""What ``interpreted`` returns for a call that must run compiled instead."""
+
+
+class _OutOfTime(Exception):
+    """An interpreted call reached the end of the process's budget."""
+
+
+def _seconds(value: object, source: str) -> float:
+    try:
+        seconds = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{source} must be a number of seconds >= 0, got {value!r}") from None
+    if not seconds >= 0.0:  # NaN too
+        raise ValueError(f"{source} must be a number of seconds >= 0, got {value!r}")
+    return seconds
+
+
+_budget = _seconds(os.environ.get(ENV_VAR, _DEFAULT_SECONDS), ENV_VAR)
+_spent = 0.0
+_deadline = 0.0
+_lock = threading.Lock()
+_module_twins: dict[int, dict] = {}
+_cached: dict[Dispatcher, bool] = {}
+counts: Counter[str] = Counter()
+"""Calls this process ran ``"interpreted"``, and those it began in Python and ran compiled (``"rerun"``)."""
+
+
+def interpret_seconds() -> float:
+    """Seconds of interpreted kernel calls this process may still spend before it compiles."""
+    return max(0.0, _budget - _spent)
+
+
+def set_interpret_seconds(seconds: float) -> float:
+    """Let this process interpret kernels for ``seconds`` more (0: compile at the next call that needs it).
+
+    Args:
+        seconds: the new budget, s, counted from now.
+
+    Returns:
+        The budget that was left.
+
+    Raises:
+        ValueError: for a negative or non-numeric budget.
+    """
+    global _budget, _spent
+    left = interpret_seconds()
+    _budget, _spent = _seconds(seconds, "seconds"), 0.0
+    return left
+
+
+def _checkpoint(f: FunctionType) -> Callable:
+    def checked(*args):
+        if time.perf_counter() > _deadline:
+            raise _OutOfTime
+        return f(*args)
+
+    return checked
+
+
+def _twin_globals(g: dict) -> dict:
+    """A copy of a kernel module's globals with each compiled function replaced by its Python twin."""
+    twins = _module_twins.get(id(g))
+    if twins is None:
+        twins = _module_twins[id(g)] = dict(g)
+        for name, value in g.items():
+            if isinstance(value, Dispatcher):
+                py = value.py_func
+                f = FunctionType(py.__code__, _twin_globals(py.__globals__), py.__name__, py.__defaults__, py.__closure__)
+                twins[name] = _checkpoint(f) if py.__name__ in _CHECKPOINTS else f
+    return twins
+
+
+def twin(kernel: Dispatcher) -> Callable:
+    """``kernel``'s Python twin: its own function, calling the twins of the compiled functions it calls."""
+    py = kernel.py_func
+    with _lock:
+        g = _twin_globals(py.__globals__)
+    return g[py.__name__]
+
+
+def _in_cache(kernel: Dispatcher) -> bool:
+    try:
+        return bool(kernel._cache._cache_file._load_index())
+    except Exception:  # noqa: BLE001  numba's cache internals moved: compile, as before the Python tier
+        return True
+
+
+def prefers_python(kernel: Dispatcher) -> bool:
+    """Whether a call of ``kernel`` now runs in Python: no machine code in memory or cache, budget left."""
+    if not isinstance(kernel, Dispatcher) or kernel.overloads or interpret_seconds() <= 0.0:
+        return False  # a plain function is its own only tier
+    cached = _cached.get(kernel)
+    if cached is None:
+        cached = _cached[kernel] = _in_cache(kernel)
+    return not cached
+
+
+def interpreted(kernel: Dispatcher, args: tuple) -> object:
+    """``kernel(*args)`` run by Python within the budget left, or ``FAILED`` where it must run compiled."""
+    global _deadline, _spent
+    start = time.perf_counter()
+    _deadline = start + interpret_seconds()
+    try:
+        with np.errstate(all="ignore"):  # numba's numpy error model: inf and nan, no warnings
+            out = twin(kernel)(*args)
+    except Exception:  # noqa: BLE001  out of time, or Python raising where numba gives inf or nan
+        counts["rerun"] += 1
+        return FAILED
+    finally:
+        _spent += time.perf_counter() - start
+    counts["interpreted"] += 1
+    return out
+
+
+def call(kernel: Dispatcher, *args: object) -> object:
+    """``kernel(*args)`` in the tier ``prefers_python`` picks (the same result in either)."""
+    if prefers_python(kernel):
+        out = interpreted(kernel, args)
+        if out is not FAILED:
+            return out
+    return kernel(*args)

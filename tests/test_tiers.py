@@ -1,0 +1,175 @@
+"""The kernels' two tiers (``crawler_env._tiers``): Python runs the kernels' own source bit for bit as
+numba's machine code does, so a fresh process computes its first limit cycles without compiling."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from test_properties import crawlers
+
+import crawler_env as ce
+from crawler_env import _kernels as K
+from crawler_env import _tiers
+from crawler_env import examples as ex
+from crawler_env.body_gaits import BodyGaitSpace
+from crawler_env.gaits import DiscreteGaitSpace
+from crawler_env.tasks import GaitTask
+
+
+def in_tier(which: str, f, *args):
+    """``f(*args)`` with every kernel call in one tier (``"python"`` or ``"compiled"``), checked to have run there."""
+    prefers = _tiers.prefers_python
+    _tiers.prefers_python = lambda kernel: which == "python"
+    _tiers.set_interpret_seconds(float("inf"))
+    before = dict(_tiers.counts)
+    try:
+        out = f(*args)
+    finally:
+        _tiers.prefers_python = prefers
+        _tiers.set_interpret_seconds(0.0)
+    assert _tiers.counts["rerun"] == before.get("rerun", 0), "a Python call fell back to the compiled tier"
+    assert (_tiers.counts["interpreted"] > before.get("interpreted", 0)) == (which == "python")
+    return out
+
+
+def _arrays(obj) -> dict:
+    """Every number a result holds, by field: what both tiers must give bit for bit."""
+    if hasattr(obj, "_asdict"):
+        obj = obj._asdict()
+    elif hasattr(obj, "__dataclass_fields__"):
+        obj = {k: getattr(obj, k) for k in obj.__dataclass_fields__}
+    out = {}
+    for k, v in obj.items():
+        if isinstance(v, (tuple, list)) and v and hasattr(v[0], "__dataclass_fields__"):
+            for j, item in enumerate(v):
+                out |= {f"{k}{j}.{kk}": vv for kk, vv in _arrays(item).items()}
+        elif hasattr(v, "__dataclass_fields__"):
+            out |= {f"{k}.{kk}": vv for kk, vv in _arrays(v).items()}
+        elif isinstance(v, (int, float, bool, np.ndarray, tuple)) and not isinstance(v, str):
+            out[k] = np.asarray(v, dtype=float)
+    return out
+
+
+def _assert_identical(a, b):
+    fa, fb = _arrays(a), _arrays(b)
+    assert fa.keys() == fb.keys() and fa
+    for k in fa:
+        np.testing.assert_array_equal(fa[k], fb[k], err_msg=k)
+
+
+def _solve(crawler):
+    lc = ce.limit_cycle(crawler, n_steps=64)
+    pm = ce.poincare(crawler, np.linspace(-0.5, 0.5, 5) * float(crawler.sample(64).velocity_scale[0]), n_steps=64)
+    tr = ce.simulate(crawler, 0.0, 2, n_steps=64)
+    return lc, pm, tr
+
+
+@settings(max_examples=12)
+@given(crawlers())
+def test_both_tiers_give_the_same_limit_cycles_poincare_maps_and_motions_bit_for_bit(crawler):
+    # every friction family (Stribeck, Bingham, viscous, lifted feet), slopes, massless nodes
+    for a, b in zip(in_tier("python", _solve, crawler), in_tier("compiled", _solve, crawler)):
+        _assert_identical(a, b)
+
+
+def test_both_tiers_agree_on_gait_batches_bodies_and_chain_geometry():
+    rng = np.random.default_rng(5)
+    space, bodies = DiscreteGaitSpace(), BodyGaitSpace(cells=12)
+    acts, body_acts = rng.uniform(-1, 1, (6, space.dim)), rng.uniform(-1, 1, (3, bodies.dim))
+    ctx = np.column_stack([rng.uniform(0, 0.2, 6), rng.uniform(0.7, 1.3, 6), rng.uniform(0.8, 1.2, 6)])
+
+    def run():
+        task = GaitTask(space).evaluate(acts, ctx)
+        body = ce.limit_cycles(bodies.sample(body_acts), strict=False)
+        chain = ce.models.chain_positions(rng_links, np.arange(1.0, 10.0))
+        rel = ce.models.relative_to_barycentre(rng_links, np.arange(1.0, 9.0))
+        return task.reward, task.alpha, task.beta, task.residual, body.velocity_low, body.velocity_high, chain, rel
+
+    rng_links = rng.uniform(0.01, 0.1, (4, 8))
+    for a, b in zip(in_tier("python", run), in_tier("compiled", run)):
+        np.testing.assert_array_equal(a, b)
+    body = ex.body_dry(cells=12, middle_mu=0.5)
+    for a, b in zip(in_tier("python", _solve, body), in_tier("compiled", _solve, body)):
+        _assert_identical(a, b)
+
+
+def test_a_call_past_the_budget_stops_at_a_step_and_runs_compiled(monkeypatch):
+    crawler = ex.ex_strib()
+    expected = ce.limit_cycle(crawler)
+    monkeypatch.setattr(_tiers, "prefers_python", lambda kernel: True)
+    _tiers.set_interpret_seconds(1e-4)  # far less than the Stribeck example needs in Python
+    try:
+        reruns = _tiers.counts["rerun"]
+        got = ce.limit_cycle(crawler)
+    finally:
+        _tiers.set_interpret_seconds(0.0)
+    assert _tiers.counts["rerun"] > reruns
+    assert _tiers.interpret_seconds() == 0.0
+    _assert_identical(got, expected)
+
+
+def test_a_call_that_fails_in_python_reruns_compiled(monkeypatch):
+    def fails(*args):
+        raise ZeroDivisionError("float division by zero")  # where numba's error model gives inf
+
+    expected = ce.limit_cycle(ex.default_crawler())
+    monkeypatch.setattr(_tiers, "prefers_python", lambda kernel: True)
+    monkeypatch.setattr(_tiers, "twin", lambda kernel: fails)
+    _tiers.set_interpret_seconds(10.0)
+    try:
+        got = ce.limit_cycle(ex.default_crawler())
+    finally:
+        _tiers.set_interpret_seconds(0.0)
+    _assert_identical(got, expected)
+
+
+@pytest.mark.parametrize("bad", [-1.0, float("nan"), "soon"])
+def test_the_budget_refuses_what_is_not_a_number_of_seconds(bad):
+    with pytest.raises(ValueError, match="number of seconds >= 0"):
+        ce.set_interpret_seconds(bad)
+
+
+FRESH = """
+import json, sys, crawler_env as ce
+from numba.core.dispatcher import Dispatcher
+from crawler_env import examples, _kernels, _tiers, gaits, models
+lc = ce.limit_cycle(examples.default_crawler())
+compiled = [n for m in (_kernels, gaits, models) for n, d in vars(m).items() if isinstance(d, Dispatcher) and d.overloads]
+print(json.dumps({"v": lc.average_velocity, "alpha": lc.alpha, "unique": lc.unique, "compiled": compiled,
+                  "interpreted": _tiers.counts["interpreted"], "left": ce.interpret_seconds()}))
+"""
+
+
+def test_a_fresh_process_with_an_empty_cache_computes_its_first_limit_cycle_without_compiling(tmp_path):
+    env = {k: v for k, v in os.environ.items() if k != _tiers.ENV_VAR}  # the default budget
+    env["NUMBA_CACHE_DIR"] = str(tmp_path / "cache")
+    done = subprocess.run([sys.executable, "-c", FRESH], capture_output=True, text=True, timeout=300, env=env)
+    assert done.returncode == 0, done.stderr
+    got = json.loads(done.stdout.splitlines()[-1])
+    assert got["compiled"] == [] and got["interpreted"] > 0
+    assert 0.0 < got["left"] < 5.0
+    assert not any((tmp_path / "cache").rglob("*.nbi"))  # nothing compiled, nothing cached
+    lc = ce.limit_cycle(ex.default_crawler())  # this process: compiled
+    assert (got["v"], got["alpha"], got["unique"]) == (lc.average_velocity, lc.alpha, lc.unique)
+
+
+def test_a_budget_that_is_not_a_number_of_seconds_stops_the_import_with_the_reason():
+    env = dict(os.environ, **{_tiers.ENV_VAR: "a while"})
+    done = subprocess.run([sys.executable, "-c", "import crawler_env"], capture_output=True, text=True, timeout=120, env=env)
+    assert done.returncode != 0
+    assert f"{_tiers.ENV_VAR} must be a number of seconds >= 0, got 'a while'" in done.stderr
+
+
+def test_a_kernel_with_machine_code_in_memory_runs_compiled():
+    ce.limit_cycle(ex.default_crawler())  # compiled in this process (the suite's budget is 0)
+    _tiers.set_interpret_seconds(10.0)
+    try:
+        assert K._attractor_block.overloads and not _tiers.prefers_python(K._attractor_block)
+    finally:
+        _tiers.set_interpret_seconds(0.0)
