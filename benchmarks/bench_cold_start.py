@@ -2,7 +2,7 @@
 (``gait_task``: the first ``GaitTask.evaluate`` of 64 default gaits instead, what an env meets first).
 
 Each run is a new Python process with its own empty ``NUMBA_CACHE_DIR``, so it pays every compile the
-call needs, or runs it in Python (``crawler_env._tiers``) within its ``CRAWLER_ENV_INTERPRET_SECONDS``:
+call needs, or runs it in Python (``crawler_env.tiers``) within its ``CRAWLER_ENV_INTERPRET_SECONDS``:
 ``--budgets default,0`` runs each case with the default budget and with 0 (compile at once, the baseline)
 alternately. With ``--compare PATH`` (another checkout, e.g. ``git worktree add /tmp/old <rev>``) the two
 trees run alternately too, which is the only fair comparison on a noisy machine.
@@ -36,8 +36,11 @@ if {name!r} == "gait_task":  # what an env or train.py hits first: a batch of th
     GaitTask(space).evaluate(np.random.default_rng(0).uniform(-1, 1, (64, space.dim)))
 else:
     ce.limit_cycle(examples.{name}(cells=24) if {name!r} == "body_dry" else examples.{name}())
-from crawler_env import _tiers
-print(time.perf_counter() - t, time.process_time(), _tiers.counts["interpreted"], _tiers.counts["rerun"])
+try:
+    from crawler_env.tiers import counts
+except ImportError:  # a tree without the Python tier
+    counts = dict(interpreted=0, rerun=0)
+print(time.perf_counter() - t, time.process_time(), counts["interpreted"], counts["rerun"])
 """
 
 
@@ -54,7 +57,7 @@ def cold_run(root: Path, name: str, budget: str = "default") -> tuple[float, flo
         out = subprocess.run([sys.executable, "-c", code], env=env, cwd=cache, capture_output=True, text=True, check=True)
     fields = out.stdout.split()
     wall, cpu = map(float, fields[:2])
-    ran, rerun = (int(f) for f in fields[2:4]) if len(fields) >= 4 else (0, 0)  # a tree without the Python tier
+    ran, rerun = (int(f) for f in fields[2:4])
     tier = "compiled" if not ran else "python" if not rerun else "python, then compiled"
     return wall, cpu, tier
 

@@ -6,7 +6,6 @@ periodic prescribed shape". ``import crawler_env`` does not import torch.
 """
 
 from . import _numba_cache  # noqa: F401  first: a read-only install gets a cache folder before any kernel is defined
-from ._tiers import interpret_seconds, set_interpret_seconds
 from .friction import (
     FrictionLaw,
     StribeckTable,
@@ -33,6 +32,7 @@ from .models import DEFAULT_STEPS, GRAVITY, ContinuousCrawler, DiscreteCrawler
 from .sampled import SampledCrawler
 from .schedules import Affine, Constant, Fourier, FunctionSchedule, PiecewiseLinear, Schedule, Sum, trapezoid_wave, triangle_wave
 from .solver import PoincareResult, SolverError, Trajectory, poincare, simulate
+from .tiers import interpret_seconds, set_interpret_seconds
 
 __version__ = "0.1.0"
 

@@ -18,7 +18,7 @@ from concurrent.futures import ThreadPoolExecutor, wait
 
 import numba
 
-from . import _tiers
+from . import tiers
 
 __all__ = ["run_blocks"]
 
@@ -58,7 +58,7 @@ def run_blocks(kernel: Callable[..., None], n_rows: int, args: tuple, per_thread
     Raises:
         Whatever a block raised (the first one, after every block has finished).
     """
-    if _tiers.prefers_python(kernel) and _tiers.interpreted(kernel, (0, n_rows, *args)) is not _tiers.FAILED:
+    if tiers.prefers_python(kernel) and tiers.interpreted(kernel, (0, n_rows, *args)) is not tiers.FAILED:
         return  # one block: Python's threads would only take turns
     most = n_rows // max(1, min_rows)
     threads = numba.get_num_threads() if most > 1 else 1  # one block needs no thread query (a single env's gait)

@@ -29,7 +29,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from . import _tiers
+from . import tiers
 from . import validation as check
 from ._threads import run_blocks
 from .friction import anisotropic_dry
@@ -197,7 +197,7 @@ def _sample_block(start, stop, coeffs, chains, out):
     links = np.empty((n_steps + 1, n - 1))
     grips = np.empty((n_steps, n))
     total = 0.0
-    for m in chains.masses:  # in order, as numpy's pairwise ``sum`` would not (both tiers: ``_tiers``)
+    for m in chains.masses:  # in order, as numpy's pairwise ``sum`` would not (both tiers: ``tiers``)
         total += m
     for b in range(start, stop):
         _decode_one(coeffs[0][b], coeffs[1][b], chains, links, grips)
@@ -413,7 +413,7 @@ class DiscreteGaitSpace:
         a = self.check_actions(actions)
         lc, gc = self._split(a)
         unused = np.zeros(a.shape[0])  # decoding needs no forces
-        links, grips = _tiers.call(_decode_chains, lc, gc, self._chains(n_steps, unused, unused, unused, unused))
+        links, grips = tiers.call(_decode_chains, lc, gc, self._chains(n_steps, unused, unused, unused, unused))
         return DecodedGait(_grid(self.period, "nodes", n_steps).copy(), links, grips)
 
     def encode(self, link_coeffs: np.ndarray, grip_coeffs: np.ndarray) -> np.ndarray:

@@ -21,7 +21,7 @@ from dataclasses import dataclass, field, fields
 import numpy as np
 
 from . import _kernels as K
-from . import _tiers
+from . import tiers
 from . import validation as check
 from .models import DEFAULT_STEPS, ContinuousCrawler, DiscreteCrawler
 from .sampled import SampledCrawler, stack_sampled
@@ -509,7 +509,7 @@ def _iterate(
     v0 = np.ascontiguousarray(v0, dtype=float)
     lo, hi = (float(np.nan_to_num(x[0], nan=sign * np.inf)) for x, sign in zip(sampled.dissipation_bounds(False), (-1, 1)))
     search = K.OrbitSearch(lo, hi, float(v_tol), K.ROUNDOFF * scale, int(max_periods), bool(accelerate))
-    orbits = _tiers.call(K.iterate_orbits, v0, search, sampled.gait(0))
+    orbits = tiers.call(K.iterate_orbits, v0, search, sampled.gait(0))
     if orbits.status != K.STATUS_OK:
         raise SolverError("event bound exceeded in a step: the sampled data are not finite")
     vbar = orbits.displacement / sampled.period[0]

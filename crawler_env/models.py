@@ -15,7 +15,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from . import _tiers
+from . import tiers
 from . import validation as check
 from ._threads import run_blocks
 from .friction import FrictionLaw
@@ -92,7 +92,7 @@ def chain_positions(lengths: np.ndarray, masses: np.ndarray) -> np.ndarray:
     m = np.ascontiguousarray(masses, dtype=float)
     rows = lengths.reshape(int(np.prod(lengths.shape[:-1])), lengths.shape[-1])  # (0,)-wide rows for one mass
     out = np.empty((rows.shape[0], m.size))
-    _tiers.call(_chain_rows, rows, m, float(m.sum()), out)
+    tiers.call(_chain_rows, rows, m, float(m.sum()), out)
     return out.reshape(lengths.shape[:-1] + (m.size,))
 
 
@@ -102,7 +102,7 @@ def relative_to_barycentre(x: np.ndarray, masses: np.ndarray) -> np.ndarray:
     m = np.ascontiguousarray(masses, dtype=float)
     out = np.empty_like(x)
     rows = (int(np.prod(x.shape[:-1])), m.size)
-    _tiers.call(_barycentric_rows, x.reshape(rows), m, float(m.sum()), out.reshape(rows))
+    tiers.call(_barycentric_rows, x.reshape(rows), m, float(m.sum()), out.reshape(rows))
     return out
 
 
@@ -486,7 +486,7 @@ def body_row(phi, cell_mass, dxi, total, out):
 def _body_rows(phi, cell_mass, dxi, out):
     for b in range(phi.shape[0]):
         total = 0.0
-        for m in cell_mass[b]:  # in order, as numpy's pairwise ``sum`` would not (both tiers: ``_tiers``)
+        for m in cell_mass[b]:  # in order, as numpy's pairwise ``sum`` would not (both tiers: ``tiers``)
             total += m
         for k in range(phi.shape[1]):
             body_row(phi[b, k], cell_mass[b], dxi, total, out[b, k])
@@ -497,7 +497,7 @@ def body_node_positions(phi: np.ndarray, cell_mass: np.ndarray, dxi: np.ndarray)
     of reference widths ``dxi`` (C,) and masses ``cell_mass`` (B, C): shape (B, K, C + 1), m."""
     phi, cell_mass, dxi = (np.ascontiguousarray(a, dtype=float) for a in (phi, cell_mass, dxi))
     out = np.empty(phi.shape[:2] + (phi.shape[2] + 1,))
-    _tiers.call(_body_rows, phi, cell_mass, dxi, out)
+    tiers.call(_body_rows, phi, cell_mass, dxi, out)
     return out
 
 

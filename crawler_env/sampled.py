@@ -23,7 +23,7 @@ from functools import cached_property
 import numpy as np
 
 from . import _kernels as K
-from . import _tiers
+from . import tiers
 from . import validation as check
 
 # Raw's arrays by position, its two markers (its last fields) by name: were they not last, building one raises
@@ -161,7 +161,7 @@ class SampledCrawler:
     def tables(self) -> K.Tables:
         """The integration's data of every gait (``_kernels.Tables``: packed per-step rows, see
         ``_kernels.TABLE``, and Stribeck tables), built once per batch."""
-        return _tiers.call(K.build_tables, self.raw())
+        return tiers.call(K.build_tables, self.raw())
 
     def gait(self, g: int) -> K.Gait:
         """The integration's data of gait g alone (``_kernels.Gait``)."""

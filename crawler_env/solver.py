@@ -13,7 +13,7 @@ from typing import Union
 import numpy as np
 
 from . import _kernels as K
-from . import _tiers
+from . import tiers
 from . import validation as check
 from .models import DEFAULT_STEPS, ContinuousCrawler, DiscreteCrawler
 from .sampled import SampledCrawler, stack_sampled
@@ -72,7 +72,7 @@ def poincare_pairs(sampled: SampledCrawler, gait: np.ndarray, v0: np.ndarray) ->
     """The batched Poincare map on explicit (gait, v0) pairs (the one path all callers share)."""
     gait = np.ascontiguousarray(gait, dtype=np.int64)
     v0 = np.ascontiguousarray(v0, dtype=float)
-    vT, dx, dv, st = _tiers.call(K.period_map_batch, gait, v0, sampled.tables)
+    vT, dx, dv, st = tiers.call(K.period_map_batch, gait, v0, sampled.tables)
     if np.any(st != K.STATUS_OK):
         raise SolverError("event bound exceeded in a step: the sampled data are not finite or not monotone")
     return PoincareResult(gait, v0, vT, dx, dv)
@@ -126,7 +126,7 @@ def simulate(crawler: Crawler | SampledCrawler, v0: float, periods: int, n_steps
         raise ValueError("simulate takes a single crawler; use poincare for batches")
     periods = check.count("periods", periods, 1, max(1, 10**8 // sampled.n_steps))
     v = float(_velocities(v0)[0])
-    vs, xs, stuck, st = _tiers.call(K.trajectory, v, periods, sampled.gait(0))
+    vs, xs, stuck, st = tiers.call(K.trajectory, v, periods, sampled.gait(0))
     if st != K.STATUS_OK:
         raise SolverError("event bound exceeded in a step")
     T = float(sampled.period[0])

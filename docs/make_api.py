@@ -18,6 +18,7 @@ MODULES = [
     "crawler_env.models",
     "crawler_env.sampled",
     "crawler_env.solver",
+    "crawler_env.tiers",
     "crawler_env.limit_cycle",
     "crawler_env.gaits",
     "crawler_env.body_gaits",

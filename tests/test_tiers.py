@@ -1,4 +1,4 @@
-"""The kernels' two tiers (``crawler_env._tiers``): Python runs the kernels' own source bit for bit as
+"""The kernels' two tiers (``crawler_env.tiers``): Python runs the kernels' own source bit for bit as
 numba's machine code does, so a fresh process computes its first limit cycles without compiling."""
 
 from __future__ import annotations
@@ -15,8 +15,8 @@ from test_properties import crawlers
 
 import crawler_env as ce
 from crawler_env import _kernels as K
-from crawler_env import _tiers
 from crawler_env import examples as ex
+from crawler_env import tiers
 from crawler_env.body_gaits import BodyGaitSpace
 from crawler_env.gaits import DiscreteGaitSpace
 from crawler_env.tasks import GaitTask
@@ -24,17 +24,17 @@ from crawler_env.tasks import GaitTask
 
 def in_tier(which: str, f, *args):
     """``f(*args)`` with every kernel call in one tier (``"python"`` or ``"compiled"``), checked to have run there."""
-    prefers = _tiers.prefers_python
-    _tiers.prefers_python = lambda kernel: which == "python"
-    _tiers.set_interpret_seconds(float("inf"))
-    before = dict(_tiers.counts)
+    prefers = tiers.prefers_python
+    tiers.prefers_python = lambda kernel: which == "python"
+    tiers.set_interpret_seconds(float("inf"))
+    before = dict(tiers.counts)
     try:
         out = f(*args)
     finally:
-        _tiers.prefers_python = prefers
-        _tiers.set_interpret_seconds(0.0)
-    assert _tiers.counts["rerun"] == before.get("rerun", 0), "a Python call fell back to the compiled tier"
-    assert (_tiers.counts["interpreted"] > before.get("interpreted", 0)) == (which == "python")
+        tiers.prefers_python = prefers
+        tiers.set_interpret_seconds(0.0)
+    assert tiers.counts["rerun"] == before.get("rerun", 0), "a Python call fell back to the compiled tier"
+    assert (tiers.counts["interpreted"] > before.get("interpreted", 0)) == (which == "python")
     return out
 
 
@@ -102,15 +102,15 @@ def test_both_tiers_agree_on_gait_batches_bodies_and_chain_geometry():
 def test_a_call_past_the_budget_stops_at_a_step_and_runs_compiled(monkeypatch):
     crawler = ex.ex_strib()
     expected = ce.limit_cycle(crawler)
-    monkeypatch.setattr(_tiers, "prefers_python", lambda kernel: True)
-    _tiers.set_interpret_seconds(1e-4)  # far less than the Stribeck example needs in Python
+    monkeypatch.setattr(tiers, "prefers_python", lambda kernel: True)
+    tiers.set_interpret_seconds(1e-4)  # far less than the Stribeck example needs in Python
     try:
-        reruns = _tiers.counts["rerun"]
+        reruns = tiers.counts["rerun"]
         got = ce.limit_cycle(crawler)
     finally:
-        _tiers.set_interpret_seconds(0.0)
-    assert _tiers.counts["rerun"] > reruns
-    assert _tiers.interpret_seconds() == 0.0
+        tiers.set_interpret_seconds(0.0)
+    assert tiers.counts["rerun"] > reruns
+    assert tiers.interpret_seconds() == 0.0
     _assert_identical(got, expected)
 
 
@@ -119,13 +119,13 @@ def test_a_call_that_fails_in_python_reruns_compiled(monkeypatch):
         raise ZeroDivisionError("float division by zero")  # where numba's error model gives inf
 
     expected = ce.limit_cycle(ex.default_crawler())
-    monkeypatch.setattr(_tiers, "prefers_python", lambda kernel: True)
-    monkeypatch.setattr(_tiers, "twin", lambda kernel: fails)
-    _tiers.set_interpret_seconds(10.0)
+    monkeypatch.setattr(tiers, "prefers_python", lambda kernel: True)
+    monkeypatch.setattr(tiers, "twin", lambda kernel: fails)
+    tiers.set_interpret_seconds(10.0)
     try:
         got = ce.limit_cycle(ex.default_crawler())
     finally:
-        _tiers.set_interpret_seconds(0.0)
+        tiers.set_interpret_seconds(0.0)
     _assert_identical(got, expected)
 
 
@@ -138,16 +138,16 @@ def test_the_budget_refuses_what_is_not_a_number_of_seconds(bad):
 FRESH = """
 import json, sys, crawler_env as ce
 from numba.core.dispatcher import Dispatcher
-from crawler_env import examples, _kernels, _tiers, gaits, models
+from crawler_env import examples, _kernels, tiers, gaits, models
 lc = ce.limit_cycle(examples.default_crawler())
 compiled = [n for m in (_kernels, gaits, models) for n, d in vars(m).items() if isinstance(d, Dispatcher) and d.overloads]
 print(json.dumps({"v": lc.average_velocity, "alpha": lc.alpha, "unique": lc.unique, "compiled": compiled,
-                  "interpreted": _tiers.counts["interpreted"], "left": ce.interpret_seconds()}))
+                  "interpreted": tiers.counts["interpreted"], "left": ce.interpret_seconds()}))
 """
 
 
 def test_a_fresh_process_with_an_empty_cache_computes_its_first_limit_cycle_without_compiling(tmp_path):
-    env = {k: v for k, v in os.environ.items() if k != _tiers.ENV_VAR}  # the default budget
+    env = {k: v for k, v in os.environ.items() if k != tiers.ENV_VAR}  # the default budget
     env["NUMBA_CACHE_DIR"] = str(tmp_path / "cache")
     done = subprocess.run([sys.executable, "-c", FRESH], capture_output=True, text=True, timeout=300, env=env)
     assert done.returncode == 0, done.stderr
@@ -160,16 +160,16 @@ def test_a_fresh_process_with_an_empty_cache_computes_its_first_limit_cycle_with
 
 
 def test_a_budget_that_is_not_a_number_of_seconds_stops_the_import_with_the_reason():
-    env = dict(os.environ, **{_tiers.ENV_VAR: "a while"})
+    env = dict(os.environ, **{tiers.ENV_VAR: "a while"})
     done = subprocess.run([sys.executable, "-c", "import crawler_env"], capture_output=True, text=True, timeout=120, env=env)
     assert done.returncode != 0
-    assert f"{_tiers.ENV_VAR} must be a number of seconds >= 0, got 'a while'" in done.stderr
+    assert f"{tiers.ENV_VAR} must be a number of seconds >= 0, got 'a while'" in done.stderr
 
 
 def test_a_kernel_with_machine_code_in_memory_runs_compiled():
     ce.limit_cycle(ex.default_crawler())  # compiled in this process (the suite's budget is 0)
-    _tiers.set_interpret_seconds(10.0)
+    tiers.set_interpret_seconds(10.0)
     try:
-        assert K._attractor_block.overloads and not _tiers.prefers_python(K._attractor_block)
+        assert K._attractor_block.overloads and not tiers.prefers_python(K._attractor_block)
     finally:
-        _tiers.set_interpret_seconds(0.0)
+        tiers.set_interpret_seconds(0.0)

@@ -7,8 +7,8 @@ arithmetic with no fastmath and no reductions, so both tiers evaluate the same o
 order (``tests/test_tiers.py`` checks the identity on random crawlers of every friction family).
 
 So a call from Python into a kernel runs compiled when that kernel's machine code is in memory or in
-numba's cache, and otherwise in Python while this process has interpreted for less than
-``interpret_seconds()`` (default 5 s; ``CRAWLER_ENV_INTERPRET_SECONDS`` or ``set_interpret_seconds``):
+numba's cache, and otherwise in Python while this process has interpreted for less than its budget
+(default 5 s; ``CRAWLER_ENV_INTERPRET_SECONDS`` or ``set_interpret_seconds``; ``interpret_seconds`` is what is left):
 a process that needs little work never compiles, and one that needs much pays at most that budget on
 top of the compilation (a ski-rental rule). A call that runs out of the budget stops at its next
 integration step and runs compiled, as does one that fails in Python where numba's numpy error model
@@ -28,7 +28,7 @@ from types import FunctionType
 import numpy as np
 from numba.core.dispatcher import Dispatcher
 
-__all__ = ["call", "interpret_seconds", "interpreted", "prefers_python", "set_interpret_seconds", "twin"]
+__all__ = ["interpret_seconds", "set_interpret_seconds"]
 
 ENV_VAR = "CRAWLER_ENV_INTERPRET_SECONDS"
 _DEFAULT_SECONDS = 5.0
