@@ -58,7 +58,8 @@ def run_blocks(kernel: Callable[..., None], n_rows: int, args: tuple, per_thread
     Raises:
         Whatever a block raised (the first one, after every block has finished).
     """
-    if tiers.prefers_python(kernel) and tiers.interpreted(kernel, (0, n_rows, *args)) is not tiers.FAILED:
+    whole = (0, n_rows, *args)
+    if tiers.prefers_python(kernel, whole) and tiers.interpreted(kernel, whole) is not tiers.FAILED:
         return  # one block: Python's threads would only take turns
     most = n_rows // max(1, min_rows)
     threads = numba.get_num_threads() if most > 1 else 1  # one block needs no thread query (a single env's gait)

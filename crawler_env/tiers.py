@@ -6,8 +6,9 @@ kernel call returns, where Python runs the kernels' own source through one defau
 arithmetic with no fastmath and no reductions, so both tiers evaluate the same operations in the same
 order (``tests/test_tiers.py`` checks the identity on random crawlers of every friction family).
 
-So a call from Python into a kernel runs compiled when that kernel's machine code is in memory or in
-numba's cache, and otherwise in Python while this process has interpreted for less than its budget
+So a call from Python into a kernel runs compiled when that kernel has machine code in memory (for any
+argument types: a new type compiles then, as it always did) or in numba's cache for these arguments' types,
+and otherwise in Python while this process has interpreted for less than its budget
 (default 5 s; ``CRAWLER_ENV_INTERPRET_SECONDS`` or ``set_interpret_seconds``; ``interpret_seconds`` is what is left):
 a process that needs little work never compiles, and one that needs much pays at most that budget on
 top of the compilation (a ski-rental rule). A call that runs out of the budget stops at its next
@@ -58,7 +59,7 @@ _spent = 0.0
 _deadline = 0.0
 _lock = threading.Lock()
 _module_twins: dict[int, dict] = {}
-_cached: dict[Dispatcher, bool] = {}
+_cached_signatures: dict[Dispatcher, frozenset] = {}
 counts: Counter[str] = Counter()
 """Calls this process ran ``"interpreted"``, and those it began in Python and ran compiled (``"rerun"``)."""
 
@@ -116,21 +117,23 @@ def twin(kernel: Dispatcher) -> Callable:
     return g[py.__name__]
 
 
-def _in_cache(kernel: Dispatcher) -> bool:
+def _in_cache(kernel: Dispatcher, args: tuple) -> bool:
+    """Whether numba's cache holds ``kernel``'s machine code for these arguments' types (read once per kernel)."""
     try:
-        return bool(kernel._cache._cache_file._load_index())
+        known = _cached_signatures.get(kernel)
+        if known is None:  # numba's index: {(argument types, codegen, source hashes): data file}
+            known = _cached_signatures[kernel] = frozenset(key[0] for key in kernel._cache._cache_file._load_index())
+        return tuple(kernel.typeof_pyval(a) for a in args) in known
     except Exception:  # noqa: BLE001  numba's cache internals moved: compile, as before the Python tier
         return True
 
 
-def prefers_python(kernel: Dispatcher) -> bool:
-    """Whether a call of ``kernel`` now runs in Python: no machine code in memory or cache, budget left."""
+def prefers_python(kernel: Dispatcher, args: tuple) -> bool:
+    """Whether ``kernel(*args)`` now runs in Python: no machine code in memory, none cached for these
+    arguments' types, and budget left."""
     if not isinstance(kernel, Dispatcher) or kernel.overloads or interpret_seconds() <= 0.0:
         return False  # a plain function is its own only tier
-    cached = _cached.get(kernel)
-    if cached is None:
-        cached = _cached[kernel] = _in_cache(kernel)
-    return not cached
+    return not _in_cache(kernel, args)
 
 
 def interpreted(kernel: Dispatcher, args: tuple) -> object:
@@ -152,7 +155,7 @@ def interpreted(kernel: Dispatcher, args: tuple) -> object:
 
 def call(kernel: Dispatcher, *args: object) -> object:
     """``kernel(*args)`` in the tier ``prefers_python`` picks (the same result in either)."""
-    if prefers_python(kernel):
+    if prefers_python(kernel, args):
         out = interpreted(kernel, args)
         if out is not FAILED:
             return out

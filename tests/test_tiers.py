@@ -25,7 +25,7 @@ from crawler_env.tasks import GaitTask
 def in_tier(which: str, f, *args):
     """``f(*args)`` with every kernel call in one tier (``"python"`` or ``"compiled"``), checked to have run there."""
     prefers = tiers.prefers_python
-    tiers.prefers_python = lambda kernel: which == "python"
+    tiers.prefers_python = lambda kernel, args: which == "python"
     tiers.set_interpret_seconds(float("inf"))
     before = dict(tiers.counts)
     try:
@@ -102,7 +102,7 @@ def test_both_tiers_agree_on_gait_batches_bodies_and_chain_geometry():
 def test_a_call_past_the_budget_stops_at_a_step_and_runs_compiled(monkeypatch):
     crawler = ex.ex_strib()
     expected = ce.limit_cycle(crawler)
-    monkeypatch.setattr(tiers, "prefers_python", lambda kernel: True)
+    monkeypatch.setattr(tiers, "prefers_python", lambda kernel, args: True)
     tiers.set_interpret_seconds(1e-4)  # far less than the Stribeck example needs in Python
     try:
         reruns = tiers.counts["rerun"]
@@ -119,7 +119,7 @@ def test_a_call_that_fails_in_python_reruns_compiled(monkeypatch):
         raise ZeroDivisionError("float division by zero")  # where numba's error model gives inf
 
     expected = ce.limit_cycle(ex.default_crawler())
-    monkeypatch.setattr(tiers, "prefers_python", lambda kernel: True)
+    monkeypatch.setattr(tiers, "prefers_python", lambda kernel, args: True)
     monkeypatch.setattr(tiers, "twin", lambda kernel: fails)
     tiers.set_interpret_seconds(10.0)
     try:
@@ -170,6 +170,41 @@ def test_a_kernel_with_machine_code_in_memory_runs_compiled():
     ce.limit_cycle(ex.default_crawler())  # compiled in this process (the suite's budget is 0)
     tiers.set_interpret_seconds(10.0)
     try:
-        assert K._attractor_block.overloads and not tiers.prefers_python(K._attractor_block)
+        assert K._attractor_block.overloads and not tiers.prefers_python(K._attractor_block, ())
     finally:
         tiers.set_interpret_seconds(0.0)
+
+
+TOY = """
+from numba import njit
+
+
+@njit(cache=True)
+def twice(x):
+    return 2 * x
+"""
+TOY_CALLS = """
+import json, sys
+import numpy as np
+sys.path.insert(0, sys.argv[1])
+from crawler_env import tiers
+from toy_kernel import twice
+out = [tiers.call(twice, np.arange(3.0)).tolist(), tiers.counts["interpreted"]]
+out += [float(tiers.call(twice, 1.5)), tiers.counts["interpreted"]]
+print(json.dumps(out))
+"""
+
+
+def test_machine_code_cached_for_other_argument_types_leaves_a_call_in_python(tmp_path):
+    (tmp_path / "toy_kernel.py").write_text(TOY)
+    env = {k: v for k, v in os.environ.items() if k != tiers.ENV_VAR} | {"NUMBA_CACHE_DIR": str(tmp_path / "cache")}
+
+    def run(code: str) -> list:
+        done = subprocess.run([sys.executable, "-c", code, str(tmp_path)], capture_output=True, text=True, timeout=300, env=env)
+        assert done.returncode == 0, done.stderr
+        return json.loads(done.stdout.splitlines()[-1])
+
+    assert run(TOY_CALLS) == [[0.0, 2.0, 4.0], 1, 3.0, 2]  # an empty cache: both calls in Python
+    assert not any((tmp_path / "cache").rglob("*.nbi"))
+    run("import sys; sys.path.insert(0, sys.argv[1]); from toy_kernel import twice; print(twice(1.5))")  # compiles the scalar one
+    assert run(TOY_CALLS) == [[0.0, 2.0, 4.0], 1, 3.0, 1]  # the array call runs in Python, the scalar one loads it
