@@ -31,8 +31,9 @@ def _scorer_actor():
             import gymnasium as gym
             import numba
 
-            import crawler_env  # noqa: F401  registers the ids in the actor's process
+            import crawler_env  # registers the ids in the actor's process
 
+            crawler_env.set_interpret_seconds(0.0)  # a population's sub-batches: compile at once
             numba.set_num_threads(max(1, min(numba_threads, numba.config.NUMBA_NUM_THREADS)))
             self.task = gym.make(env_id, **env_kwargs).unwrapped.task
 
