@@ -12,13 +12,16 @@ and otherwise in Python while this process has interpreted for less than its bud
 (default 5 s; ``CRAWLER_ENV_INTERPRET_SECONDS`` or ``set_interpret_seconds``; ``interpret_seconds`` is what is left):
 a process that needs little work never compiles, and one that needs much pays at most that budget on
 top of the compilation (a ski-rental rule). A call that runs out of the budget stops at its next
-integration step and runs compiled, as does one that fails in Python where numba's numpy error model
-gives inf or nan (``ZeroDivisionError``, ``math`` domain errors): every kernel called from Python
-writes its outputs from its inputs alone, so the rerun gives what a compiled call would have given.
+integration step and runs compiled, as does one that fails in Python: where numba's numpy error model
+gives inf or nan (``ZeroDivisionError`` on Python floats, ``math`` domain errors), and where its python
+error model raises (a twin of such a function runs with numpy's division errors raised, which numpy scalars
+would turn into inf or nan). Every kernel called from Python writes its outputs from its inputs alone, so
+the rerun gives what a compiled call would have given, its exceptions included.
 """
 
 from __future__ import annotations
 
+import dis
 import os
 import threading
 import time
@@ -96,6 +99,21 @@ def _checkpoint(f: FunctionType) -> Callable:
     return checked
 
 
+def _divides(code) -> bool:
+    return any(i.opname == "BINARY_OP" and i.argrepr.rstrip("=") in ("/", "//", "%") for i in dis.get_instructions(code))
+
+
+def _raising(f: FunctionType) -> Callable:
+    """``f`` with numba's "python" error model: a division by zero raises (on numpy scalars too, which
+    would give inf or nan), so the call reruns compiled and raises there as it always did."""
+
+    def raising(*args):
+        with np.errstate(divide="raise", invalid="raise"):
+            return f(*args)
+
+    return raising
+
+
 def _twin_globals(g: dict) -> dict:
     """A copy of a kernel module's globals with each compiled function replaced by its Python twin."""
     twins = _module_twins.get(id(g))
@@ -105,6 +123,8 @@ def _twin_globals(g: dict) -> dict:
             if isinstance(value, Dispatcher):
                 py = value.py_func
                 f = FunctionType(py.__code__, _twin_globals(py.__globals__), py.__name__, py.__defaults__, py.__closure__)
+                if value.targetoptions.get("error_model", "python") != "numpy" and _divides(py.__code__):
+                    f = _raising(f)
                 twins[name] = _checkpoint(f) if py.__name__ in _CHECKPOINTS else f
     return twins
 

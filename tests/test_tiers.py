@@ -129,6 +129,22 @@ def test_a_call_that_fails_in_python_reruns_compiled(monkeypatch):
     _assert_identical(got, expected)
 
 
+def test_a_division_by_zero_raises_in_both_tiers_where_numba_raises(monkeypatch):
+    # numba's "python" error model raises on x / 0 where numpy scalars in Python would give nan
+    lengths, massless = np.ones((2, 2)), np.zeros(3)
+    with pytest.raises(ZeroDivisionError):
+        ce.models.chain_positions(lengths, massless)
+    monkeypatch.setattr(tiers, "prefers_python", lambda kernel, args: True)
+    tiers.set_interpret_seconds(10.0)
+    reruns = tiers.counts["rerun"]
+    try:
+        with pytest.raises(ZeroDivisionError):
+            ce.models.chain_positions(lengths, massless)
+    finally:
+        tiers.set_interpret_seconds(0.0)
+    assert tiers.counts["rerun"] == reruns + 1
+
+
 @pytest.mark.parametrize("bad", [-1.0, float("nan"), "soon"])
 def test_the_budget_refuses_what_is_not_a_number_of_seconds(bad):
     with pytest.raises(ValueError, match="number of seconds >= 0"):
