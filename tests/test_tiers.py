@@ -8,6 +8,7 @@ import os
 import subprocess
 import sys
 
+import gymnasium as gym
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -97,6 +98,28 @@ def test_both_tiers_agree_on_gait_batches_bodies_and_chain_geometry():
     body = ex.body_dry(cells=12, middle_mu=0.5)
     for a, b in zip(in_tier("python", _solve, body), in_tier("compiled", _solve, body)):
         _assert_identical(a, b)
+
+
+def _episode(env_id: str) -> list:
+    env = gym.make(env_id)
+    env.action_space.seed(3)
+    out = list(env.reset(seed=4))
+    for _ in range(2):
+        out += list(env.step(env.action_space.sample()))
+    env.close()
+    return out
+
+
+@pytest.mark.parametrize("env_id", sorted(i for i in gym.registry if i.startswith("crawler_env/")))
+def test_every_registered_env_steps_the_same_in_both_tiers(env_id):
+    python, compiled = in_tier("python", _episode, env_id), in_tier("compiled", _episode, env_id)
+    for a, b in zip(python, compiled):
+        if isinstance(a, dict):
+            assert a.keys() == b.keys()
+            for k in a:
+                np.testing.assert_array_equal(np.asarray(a[k]), np.asarray(b[k]), err_msg=k)
+        else:
+            np.testing.assert_array_equal(a, b)
 
 
 def test_a_call_past_the_budget_stops_at_a_step_and_runs_compiled(monkeypatch):
