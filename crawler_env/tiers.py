@@ -99,8 +99,14 @@ def _checkpoint(f: FunctionType) -> Callable:
     return checked
 
 
+_DIVISIONS = ("TRUE_DIVIDE", "FLOOR_DIVIDE", "MODULO")  # Python 3.10's opcodes: BINARY_TRUE_DIVIDE, INPLACE_MODULO, ...
+
+
 def _divides(code) -> bool:
-    return any(i.opname == "BINARY_OP" and i.argrepr.rstrip("=") in ("/", "//", "%") for i in dis.get_instructions(code))
+    return any(
+        (i.opname == "BINARY_OP" and i.argrepr.rstrip("=") in ("/", "//", "%")) or i.opname.endswith(_DIVISIONS)
+        for i in dis.get_instructions(code)
+    )
 
 
 def _raising(f: FunctionType) -> Callable:
