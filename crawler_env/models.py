@@ -482,14 +482,23 @@ def body_row(phi, cell_mass, dxi, total, out):
         out[c] -= xbar
 
 
+@njit(cache=True, inline="always")
+def body_shape(phi, cell_mass, dxi, out):
+    """One body at K times: ``body_row`` of each stretch ``phi`` (K, C) into ``out`` (K, C + 1), m.
+    Returns the body's mass (kg), its cells' masses summed in order (numpy's pairwise ``sum`` would
+    round differently in the Python tier, ``tiers``)."""
+    total = 0.0
+    for m in cell_mass:
+        total += m
+    for k in range(phi.shape[0]):
+        body_row(phi[k], cell_mass, dxi, total, out[k])
+    return total
+
+
 @njit(cache=True)
 def _body_rows(phi, cell_mass, dxi, out):
     for b in range(phi.shape[0]):
-        total = 0.0
-        for m in cell_mass[b]:  # in order, as numpy's pairwise ``sum`` would not (both tiers: ``tiers``)
-            total += m
-        for k in range(phi.shape[1]):
-            body_row(phi[b, k], cell_mass[b], dxi, total, out[b, k])
+        body_shape(phi[b], cell_mass[b], dxi, out[b])
 
 
 def body_node_positions(phi: np.ndarray, cell_mass: np.ndarray, dxi: np.ndarray) -> np.ndarray:
@@ -545,12 +554,8 @@ def _body_block(start, stop, f, out):
     kernel cost seconds of compilation."""
     N, C, P = out.ramp_wa.shape[1], out.ramp_wa.shape[2], out.w.shape[2]
     for b in range(start, stop):
-        total = 0.0
-        for c in range(C):
-            total += f.cell_mass[b, c]
         z = out.z[b]
-        for k in range(N + 1):
-            body_row(f.phi[b, k], f.cell_mass[b], f.dxi, total, z[k])
+        total = body_shape(f.phi[b], f.cell_mass[b], f.dxi, z)
         h = f.period[b] / N
         finite = np.isfinite(total) and np.isfinite(h)
         for k in range(N):
