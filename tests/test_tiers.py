@@ -3,6 +3,7 @@ numba's machine code does, so a fresh process computes its first limit cycles wi
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import subprocess
@@ -23,17 +24,25 @@ from crawler_env.gaits import DiscreteGaitSpace
 from crawler_env.tasks import GaitTask
 
 
-def in_tier(which: str, f, *args):
-    """``f(*args)`` with every kernel call in one tier (``"python"`` or ``"compiled"``), checked to have run there."""
+@contextlib.contextmanager
+def tier(which: str, budget: float = float("inf")):
+    """Every kernel call in ``which`` tier (``"python"``: begun there, within ``budget`` s); after it, the
+    suite's compiled tier again (budget 0)."""
     prefers = tiers.prefers_python
     tiers.prefers_python = lambda kernel, args: which == "python"
-    tiers.set_interpret_seconds(float("inf"))
-    before = dict(tiers.counts)
+    tiers.set_interpret_seconds(budget)
     try:
-        out = f(*args)
+        yield
     finally:
         tiers.prefers_python = prefers
         tiers.set_interpret_seconds(0.0)
+
+
+def in_tier(which: str, f, *args):
+    """``f(*args)`` with every kernel call in one tier (``"python"`` or ``"compiled"``), checked to have run there."""
+    before = dict(tiers.counts)
+    with tier(which):
+        out = f(*args)
     assert tiers.counts["rerun"] == before.get("rerun", 0), "a Python call fell back to the compiled tier"
     assert (tiers.counts["interpreted"] > before.get("interpreted", 0)) == (which == "python")
     return out
@@ -122,18 +131,14 @@ def test_every_registered_env_steps_the_same_in_both_tiers(env_id):
             np.testing.assert_array_equal(a, b)
 
 
-def test_a_call_past_the_budget_stops_at_a_step_and_runs_compiled(monkeypatch):
+def test_a_call_past_the_budget_stops_at_a_step_and_runs_compiled():
     crawler = ex.ex_strib()
     expected = ce.limit_cycle(crawler)
-    monkeypatch.setattr(tiers, "prefers_python", lambda kernel, args: True)
-    tiers.set_interpret_seconds(1e-4)  # far less than the Stribeck example needs in Python
-    try:
-        reruns = tiers.counts["rerun"]
+    reruns = tiers.counts["rerun"]
+    with tier("python", 1e-4):  # far less than the Stribeck example needs in Python
         got = ce.limit_cycle(crawler)
-    finally:
-        tiers.set_interpret_seconds(0.0)
+        assert tiers.interpret_seconds() == 0.0
     assert tiers.counts["rerun"] > reruns
-    assert tiers.interpret_seconds() == 0.0
     _assert_identical(got, expected)
 
 
@@ -142,29 +147,20 @@ def test_a_call_that_fails_in_python_reruns_compiled(monkeypatch):
         raise ZeroDivisionError("float division by zero")  # where numba's error model gives inf
 
     expected = ce.limit_cycle(ex.default_crawler())
-    monkeypatch.setattr(tiers, "prefers_python", lambda kernel, args: True)
     monkeypatch.setattr(tiers, "twin", lambda kernel: fails)
-    tiers.set_interpret_seconds(10.0)
-    try:
+    with tier("python", 10.0):
         got = ce.limit_cycle(ex.default_crawler())
-    finally:
-        tiers.set_interpret_seconds(0.0)
     _assert_identical(got, expected)
 
 
-def test_a_division_by_zero_raises_in_both_tiers_where_numba_raises(monkeypatch):
+def test_a_division_by_zero_raises_in_both_tiers_where_numba_raises():
     # numba's "python" error model raises on x / 0 where numpy scalars in Python would give nan
     lengths, massless = np.ones((2, 2)), np.zeros(3)
     with pytest.raises(ZeroDivisionError):
         ce.models.chain_positions(lengths, massless)
-    monkeypatch.setattr(tiers, "prefers_python", lambda kernel, args: True)
-    tiers.set_interpret_seconds(10.0)
     reruns = tiers.counts["rerun"]
-    try:
-        with pytest.raises(ZeroDivisionError):
-            ce.models.chain_positions(lengths, massless)
-    finally:
-        tiers.set_interpret_seconds(0.0)
+    with tier("python", 10.0), pytest.raises(ZeroDivisionError):
+        ce.models.chain_positions(lengths, massless)
     assert tiers.counts["rerun"] == reruns + 1
 
 
