@@ -33,8 +33,8 @@ from . import tiers
 from . import validation as check
 from ._threads import run_blocks
 from .friction import anisotropic_dry
-from .models import DEFAULT_STEPS, GRAVITY, MAX_STEPS, DiscreteCrawler, chain_row, gravity_force
-from .sampled import SampledCrawler, build_sampled, one_allocation
+from .models import DEFAULT_STEPS, GRAVITY, MAX_STEPS, DiscreteCrawler, chain_row, gravity_force, kinks_at, step_ends
+from .sampled import SampledCrawler, dry_point_batch, one_allocation
 from .schedules import Affine, Fourier, PiecewiseLinear
 
 __all__ = ["Context", "DiscreteGaitSpace", "DecodedGait"]
@@ -43,16 +43,35 @@ _PEAK_POINTS = 512
 
 
 @functools.lru_cache(maxsize=64)
-def _grid(period: float, grid: str, n_steps: int) -> np.ndarray:
-    """Times of one period, s, read-only: ``"nodes"`` the n_steps + 1 step ends, ``"midpoints"`` the
-    step midpoints, ``"peak"`` the ``_PEAK_POINTS`` times a series' peak is taken at."""
+def _grid(period: float, grid: str, n_steps: int, knots: int = 0) -> np.ndarray:
+    """Times of one period, s, read-only: ``"nodes"`` the step ends, ``"midpoints"`` the step midpoints,
+    ``"peak"`` the ``_PEAK_POINTS`` times a series' peak is taken at.
+
+    The step ends are ``n_steps`` equal steps; with ``knots`` K > 0 (a piecewise-linear space, whose
+    shape and grips have kinks at the K knots ``j T / K``) the node nearest each knot moves onto it (or
+    the knot is added as a node), as ``DiscreteCrawler.sample`` puts its schedules' kinks on the grid:
+    the integrator is exact for piecewise-linear shapes only with their kinks on nodes."""
     if grid == "peak":
         t = np.linspace(0.0, period, _PEAK_POINTS, endpoint=False)
     else:
-        t = np.linspace(0.0, period, n_steps + 1)
+        t = np.linspace(0.0, period, n_steps + 1) if knots == 0 else step_ends(period, n_steps, _knot_times(period, knots))
         t = 0.5 * (t[1:] + t[:-1]) if grid == "midpoints" else t
     t.flags.writeable = False
     return t
+
+
+def _knot_times(period: float, knots: int) -> np.ndarray:
+    """The knots of a piecewise-linear space's signals, ``j T / K`` for j = 0 ... K - 1, s."""
+    return np.linspace(0.0, period, knots + 1)[:-1]
+
+
+@functools.lru_cache(maxsize=64)
+def _step_lengths(period: float, n_steps: int, knots: int = 0) -> np.ndarray:
+    """The step lengths of ``_grid(period, "nodes", n_steps, knots)``, s, read-only: ``T / n_steps`` each
+    on the uniform grid, the differences of the step ends where knots moved them (``DiscreteCrawler``'s)."""
+    h = np.full(n_steps, period / n_steps) if knots == 0 else np.diff(_grid(period, "nodes", n_steps, knots))
+    h.flags.writeable = False
+    return h
 
 
 @functools.lru_cache(maxsize=64)
@@ -64,6 +83,18 @@ def _fourier_basis(period: float, harmonics: int, with_mean: bool, grid: str, n_
     basis = np.concatenate([np.ones((t.size, 1))] * with_mean + [np.cos(ph), np.sin(ph)], axis=1)
     basis.flags.writeable = False
     return basis
+
+
+@functools.lru_cache(maxsize=64)
+def _shape_kinks(period: float, n_steps: int, knots: int) -> np.ndarray:
+    """Which step starts of ``_grid(period, "nodes", n_steps, knots)`` lie on a kink of the shape, bool,
+    read-only: a piecewise-linear space's knots (``knots`` > 0), as ``DiscreteCrawler.sample`` marks its
+    schedules' breakpoints; none for smooth shapes. The integrator neither carries a stuck contact nor
+    takes a slip offset's slope across a kink."""
+    t = _grid(period, "nodes", n_steps, knots)
+    kinks = kinks_at(t, _knot_times(period, knots) if knots else np.zeros(0), period)
+    kinks.flags.writeable = False
+    return kinks
 
 
 class _Waveform(NamedTuple):
@@ -85,9 +116,10 @@ class _Waveform(NamedTuple):
 
 @functools.lru_cache(maxsize=64)
 def _waveform(period: float, waveform: str, dim: int, with_mean: bool, grid: str, n_steps: int) -> _Waveform:
-    """The ``_Waveform`` of signals of ``dim`` coefficients on ``_grid(period, grid, n_steps)``, built once."""
-    t = _grid(period, grid, n_steps)
+    """The ``_Waveform`` of signals of ``dim`` coefficients on ``_grid(period, grid, n_steps)`` (a
+    piecewise-linear one's ``dim`` knots on that grid's nodes), built once."""
     if waveform == "piecewise_linear":
+        t = _grid(period, grid, n_steps, dim)
         tk = np.linspace(0.0, period, dim + 1)
         tt = np.mod(t, period)
         j = np.minimum((tt / period * dim).astype(np.int64), dim - 1)
@@ -139,7 +171,8 @@ class _Chains(NamedTuple):
         load: per gait the external force on the whole crawler (gravity along the slope), N, (B,).
         mass: per gait the total mass, kg, (B,).
         period: the period, s.
-        h: per gait the step length, s, (B,).
+        h: the step lengths, s, (N,) (``_step_lengths``: equal, or the grid's with a piecewise-linear
+            space's knots on nodes).
     """
 
     links: _Waveform
@@ -203,12 +236,13 @@ def _sample_block(start, stop, coeffs, chains, out):
         _decode_one(coeffs[0][b], coeffs[1][b], chains, links, grips)
         for k in range(n_steps + 1):
             chain_row(links[k], chains.masses, total, out.z[b, k])
-        h, full_plus, full_minus = chains.h[b], chains.mu_plus[b], chains.mu_minus[b]
+        full_plus, full_minus = chains.mu_plus[b], chains.mu_minus[b]
         w, mu_p, mu_m = out.w[b], out.mu_plus[b], out.mu_minus[b]
         finite = np.isfinite(full_plus) and np.isfinite(full_minus)
         finite = finite and np.isfinite(chains.load[b]) and np.isfinite(chains.mass[b])
         for k in range(n_steps):
             # scalar loops: whole-array expressions here cost a second of compilation
+            h = chains.h[k]
             out.load[b, k] = chains.load[b]
             out.h[b, k] = h
             for i in range(n):
@@ -218,6 +252,9 @@ def _sample_block(start, stop, coeffs, chains, out):
                 mu_m[k, i] = full_minus * grips[k, i]
                 out.zero[b, k, i] = 0.0
                 out.psi_scale[b, k, i] = 1.0
+        for i in range(n):  # an unused Stribeck table per contact, as ``build_sampled`` pads it
+            out.psi_u[b, i, 0], out.psi_u[b, i, 1] = -1.0, 1.0
+            out.psi_v[b, i, 0], out.psi_v[b, i, 1] = 0.0, 0.0
         out.period[b] = chains.period
         out.finite[b] = 1.0 if finite else 0.0
 
@@ -236,6 +273,7 @@ class _ChainArrays(NamedTuple):
         period: periods, s, (B,).
         finite: 1 where the gait's arrays are finite (its forces, load, mass and slip offsets did not
             overflow float64), else 0, (B,).
+        psi_u, psi_v: an unused Stribeck table per contact (knots -1, 1; values 0), (B, n, 2).
     """
 
     z: np.ndarray
@@ -248,6 +286,8 @@ class _ChainArrays(NamedTuple):
     psi_scale: np.ndarray
     period: np.ndarray
     finite: np.ndarray
+    psi_u: np.ndarray
+    psi_v: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -388,6 +428,11 @@ class DiscreteGaitSpace:
         rate = 2 * np.pi * self.harmonics if self.waveform == "smooth" else 2 * self.knots
         return self.n_links * rate**2
 
+    @property
+    def _grid_knots(self) -> int:
+        """The knots the solver grid's nodes are put on (``_grid``): the piecewise-linear waveform's, else none."""
+        return self.knots if self.waveform == "piecewise_linear" else 0
+
     def check_actions(self, actions: np.ndarray) -> np.ndarray:
         """Validate a batch of actions, shape (B, d) or (d,); NaN or infinite entries raise; clipped."""
         return check.actions(actions, self.dim)
@@ -397,7 +442,7 @@ class DiscreteGaitSpace:
         and total masses (B,)."""
         links = _waveform(self.period, self.waveform, self.link_dim, False, "nodes", n_steps)
         grips = _waveform(self.period, self.waveform, self.grip_dim, True, "midpoints", n_steps)
-        h = np.full(mu_plus.shape[0], self.period / n_steps)
+        h = _step_lengths(self.period, n_steps, self._grid_knots)
         masses = np.ones(self.n_masses)
         return _Chains(
             links, grips, self.rest_length, self.stroke, self.grip_min, masses, mu_plus, mu_minus, load, mass, self.period, h
@@ -414,7 +459,7 @@ class DiscreteGaitSpace:
         lc, gc = self._split(a)
         unused = np.zeros(a.shape[0])  # decoding needs no forces
         links, grips = tiers.call(_decode_chains, lc, gc, self._chains(n_steps, unused, unused, unused, unused))
-        return DecodedGait(_grid(self.period, "nodes", n_steps).copy(), links, grips)
+        return DecodedGait(_grid(self.period, "nodes", n_steps, self._grid_knots).copy(), links, grips)
 
     def encode(self, link_coeffs: np.ndarray, grip_coeffs: np.ndarray) -> np.ndarray:
         """Inverse of ``decode`` where it is the identity: normalised coefficients -> action (d,).
@@ -452,10 +497,12 @@ class DiscreteGaitSpace:
             weight = m * GRAVITY * fscale
             M = m * self.n_masses
             chains = self._chains(n_steps, self.mu_forward * weight, self.mu_backward * weight, gravity_force(M, slope), M)
-        steps, masses = (B, n_steps, self.n_masses), self.n_masses
+        N = chains.h.shape[0]  # n_steps, or more where a knot was added as a node (``_grid``)
+        steps, masses = (B, N, self.n_masses), self.n_masses
         arrays = one_allocation(
-            {"z": (B, n_steps + 1, masses), **dict.fromkeys(("w", "mu_plus", "mu_minus", "zero", "psi_scale"), steps),
-             "load": (B, n_steps), "h": (B, n_steps), "period": (B,), "finite": (B,)}
+            {"z": (B, N + 1, masses), **dict.fromkeys(("w", "mu_plus", "mu_minus", "zero", "psi_scale"), steps),
+             "load": (B, N), "h": (B, N), "period": (B,), "finite": (B,), "psi_u": (B, masses, 2),
+             "psi_v": (B, masses, 2)}
         )  # fmt: skip
         lc, gc = self._split(a)
         out = _ChainArrays(**arrays)
@@ -468,15 +515,18 @@ class DiscreteGaitSpace:
                 "the gaits' forces or slip offsets overflow float64: mass, mass_scale, friction_scale, the "
                 "friction coefficients or the period are too extreme"
             )
-        return build_sampled(
-            out.period, M, out.load, out.z, out.mu_plus, out.mu_minus, out.zero, out.zero, out.psi_scale, w=out.w, h=out.h,
-            validate=False,
+        kink = np.empty((B, N), dtype=bool)
+        kink[...] = _shape_kinks(self.period, n_steps, self._grid_knots)
+        return dry_point_batch(
+            out.period, M, out.load, out.z, out.w, out.mu_plus, out.mu_minus, out.zero, out.psi_scale, out.psi_u, out.psi_v,
+            out.h, kink,
         )  # fmt: skip
 
     def actuation_cost(self, actions: np.ndarray, n_steps: int = DEFAULT_STEPS) -> np.ndarray:
         """Mean over the period of ``sum_j (l_j' / (stroke / T))^2`` (dimensionless), shape (B,)."""
         gait = self.decode(actions, n_steps)
-        rate = np.diff(gait.links, axis=1) / (self.period / n_steps) / self.velocity_unit
+        h = _step_lengths(self.period, n_steps, self._grid_knots)
+        rate = np.diff(gait.links, axis=1) / h[None, :, None] / self.velocity_unit
         return (rate**2).sum(axis=2).mean(axis=1)
 
     def crawler(self, action: np.ndarray, context: Context | np.ndarray | None = None) -> DiscreteCrawler:

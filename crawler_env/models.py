@@ -37,7 +37,7 @@ MAX_STEPS = 1 << 20
 """Most steps per period accepted by ``sample``."""
 
 
-def _grid(period: float, n_steps: int, breaks: np.ndarray | None = None) -> np.ndarray:
+def step_ends(period: float, n_steps: int, breaks: np.ndarray | None = None) -> np.ndarray:
     """Step ends over one period: ``n_steps`` equal steps, with the grid node nearest each breakpoint
     moved onto it (or, when that node is taken, the breakpoint added as one more node). Shape (N + 1,)."""
     n = check.count("n_steps", n_steps, 4, MAX_STEPS)
@@ -62,7 +62,7 @@ def _grid(period: float, n_steps: int, breaks: np.ndarray | None = None) -> np.n
     return np.sort(np.concatenate([t, extra])) if extra else t
 
 
-def _kinks_at(t: np.ndarray, breaks: np.ndarray, period: float) -> np.ndarray:
+def kinks_at(t: np.ndarray, breaks: np.ndarray, period: float) -> np.ndarray:
     """Which step starts ``t[:-1]`` lie on a kink of the shape, shape (N,)."""
     if breaks.size == 0:
         return np.zeros(t.size - 1, dtype=bool)
@@ -280,7 +280,7 @@ class DiscreteCrawler:
         onto it, or it is added (then the grid has more than ``n_steps`` steps).
         """
         shape_b, all_b = self.breakpoints()
-        t = _grid(self.period, n_steps, all_b)
+        t = step_ends(self.period, n_steps, all_b)
         tm = 0.5 * (t[1:] + t[:-1])
         fr = _friction_arrays(self.friction, tm)
         tables = [[None if f.psi is None else (np.asarray(f.psi.u), np.asarray(f.psi.values)) for f in self.friction]]
@@ -297,7 +297,7 @@ class DiscreteCrawler:
             tables,
             w=self.relative_rates(t[:-1], t[1:])[None],
             h=np.diff(t)[None],
-            kink=_kinks_at(t, shape_b, self.period)[None],
+            kink=kinks_at(t, shape_b, self.period)[None],
         )
 
     def mirrored(self) -> DiscreteCrawler:
@@ -455,7 +455,7 @@ class ContinuousCrawler:
 
     def sample(self, n_steps: int = DEFAULT_STEPS) -> SampledCrawler:
         """Ramp cells carry the dry friction; viscous friction acts at cell midpoints."""
-        t = _grid(self.period, n_steps)
+        t = step_ends(self.period, n_steps)
         tm = 0.5 * (t[1:] + t[:-1])
         dxi = np.diff(self._edges)
         phi = self._field("stretch", self.stretch, t[:, None])

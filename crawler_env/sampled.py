@@ -29,7 +29,7 @@ from . import validation as check
 # Raw's arrays by position, its two markers (its last fields) by name: were they not last, building one raises
 _RAW_ARRAYS = operator.attrgetter(*(name for name in K.Raw._fields if name not in ("stribeck", "general")))
 
-__all__ = ["SampledCrawler", "build_sampled", "one_allocation", "stack_sampled"]
+__all__ = ["SampledCrawler", "build_sampled", "dry_point_batch", "one_allocation", "stack_sampled"]
 
 
 @dataclass(frozen=True)
@@ -348,11 +348,53 @@ def one_allocation(shapes: dict[str, tuple[int, ...]]) -> dict[str, np.ndarray]:
     return arrays
 
 
-def _unchecked(arrays: dict[str, np.ndarray]) -> SampledCrawler:
-    """A ``SampledCrawler`` of arrays valid by construction, without ``_validate``."""
+def _unchecked(arrays: dict[str, np.ndarray], paths: dict[str, bool | None] | None = None) -> SampledCrawler:
+    """A ``SampledCrawler`` of arrays valid by construction, without ``_validate``; ``paths``: its
+    ``_paths`` where the builder knows them (else found from the arrays when first needed)."""
     sampled = object.__new__(SampledCrawler)
     sampled.__dict__.update(arrays)  # what the frozen dataclass's __init__ stores, without its checks
+    if paths is not None:
+        sampled.__dict__["_paths"] = paths
     return sampled
+
+
+_DRY_POINTS = {"stribeck": None, "general": None}  # point contacts, dry friction only: the plain path
+
+
+def dry_point_batch(
+    period: np.ndarray,
+    mass: np.ndarray,
+    load: np.ndarray,
+    z: np.ndarray,
+    w: np.ndarray,
+    mu_plus: np.ndarray,
+    mu_minus: np.ndarray,
+    zero: np.ndarray,
+    ones: np.ndarray,
+    psi_u: np.ndarray,
+    psi_v: np.ndarray,
+    h: np.ndarray,
+    kink: np.ndarray,
+) -> SampledCrawler:
+    """A batch of G point-contact crawlers with dry friction only, from a compiled sampler's arrays,
+    unchecked: valid by construction from checked inputs, C-contiguous float64 and finite (its caller
+    checks that), the batch's kernel paths known (neither Stribeck nor general).
+
+    Args:
+        period, mass: (G,). load, h: (G, N). z: contact positions at the step ends, (G, N + 1, P).
+        w, mu_plus, mu_minus: (G, N, P). zero: zeros (the viscous coefficients), (G, N, P). ones: ones
+        (the Stribeck scale), (G, N, P). psi_u, psi_v: the unused Stribeck tables as
+        ``build_sampled`` pads them (knots ``[-1, 1]``, values 0), (G, P, 2). kink: the shape's kinks
+        at the step starts, (G, N) bool.
+    """
+    G, N, P = w.shape
+    empty = np.empty((G, N, 0))
+    arrays = dict(
+        period=period, mass=mass, load=load, w=w, mu_plus=mu_plus, mu_minus=mu_minus, c_plus=zero, c_minus=zero,
+        psi_scale=ones, psi_u=psi_u, psi_v=psi_v, psi_n=np.zeros((G, P), dtype=np.int64), ramp_wa=empty,
+        ramp_wb=empty, ramp_mu_plus=empty, ramp_mu_minus=empty, z=z, h=h, kink=kink,
+    )  # fmt: skip
+    return _unchecked(arrays, dict(_DRY_POINTS))
 
 
 def _ramp_arrays(ramp_z, ramp_mu, h: np.ndarray, ramp_w=None) -> tuple[np.ndarray, ...]:

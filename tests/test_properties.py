@@ -178,3 +178,34 @@ def test_gait_space_samples_as_its_crawler(waveform, values, slope, fscale, msca
     scale = float(np.abs(theirs.w).max())
     for name in ("w", "mu_plus", "mu_minus", "load", "mass", "h", "period"):
         np.testing.assert_allclose(getattr(mine, name), getattr(theirs, name), rtol=0, atol=1e-12 * max(scale, 1.0), err_msg=name)
+    # the compiled sampler writes the rest itself (and states its kernel paths): exactly what the checked path builds
+    rest = ("c_plus", "c_minus", "psi_scale", "psi_u", "psi_v", "psi_n", "ramp_wa", "ramp_wb", "ramp_mu_plus", "ramp_mu_minus")
+    for name in (*rest, "kink"):
+        a, b = getattr(mine, name), getattr(theirs, name)
+        assert a.dtype == b.dtype and a.flags.c_contiguous, name
+        np.testing.assert_array_equal(a, b, err_msg=name)
+    assert mine._paths == {"stribeck": None, "general": None} == dict(type(theirs)._paths.func(theirs))
+
+
+@given(
+    st.integers(2, 12),
+    st.integers(4, 40),
+    st.integers(3, 5),
+    st.lists(st.floats(-1, 1, **finite), min_size=64, max_size=64),
+    st.floats(0.3, 2.0, **finite),
+)
+def test_piecewise_linear_gaits_solve_as_their_crawlers_for_any_knots_and_steps(knots, n_steps, n_masses, values, period):
+    # the space's grid puts its knots on nodes (or adds them) and marks them as kinks, as the crawler's does: the
+    # integrator is exact for piecewise-linear shapes only so; with knots between nodes the batch path missed the
+    # crawler's limit cycle by 1-2 % of the velocity at 512 steps (3, 5 or 7 knots)
+    space = DiscreteGaitSpace(waveform="piecewise_linear", knots=knots, n_masses=n_masses, period=period)
+    action = np.resize(np.asarray(values), space.dim)
+    mine, theirs = space.sample(action, None, n_steps), space.crawler(action).sample(n_steps)
+    assert mine.n_steps == theirs.n_steps >= n_steps
+    np.testing.assert_array_equal(mine.kink, theirs.kink)
+    np.testing.assert_allclose(mine.h, theirs.h, rtol=1e-15, atol=0)
+    assert space.decode(action, n_steps).t.shape == (mine.n_steps + 1,)
+    a, b = ce.limit_cycles(mine, n_steps, strict=False)[0], ce.limit_cycle(space.crawler(action), n_steps)
+    scale = max(float(np.abs(theirs.w).max()), 1e-3)
+    assert a.unique == b.unique and a.converged == b.converged
+    assert a.velocity_range == pytest.approx(b.velocity_range, abs=1e-9 * scale)

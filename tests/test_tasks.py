@@ -227,7 +227,7 @@ def test_a_sampled_batch_is_one_allocation_of_disjoint_arrays(space):
     # one buffer per batch (no page faults per step), but no array may overlap another: each array
     # filled with its own value keeps it (c_plus and c_minus are the same zeros by construction)
     sampled = space.sample(np.random.default_rng(2).uniform(-1, 1, (6, space.dim)), None, 32)
-    names = ["z", "w", "mu_plus", "mu_minus", "c_plus", "psi_scale", "load", "h"]
+    names = ["z", "w", "mu_plus", "mu_minus", "c_plus", "psi_scale", "load", "h", "psi_u", "psi_v"]
     arrays = [getattr(sampled, n) for n in names]
     assert len({a.base.ctypes.data for a in arrays}) == 1
     assert all(a.flags.c_contiguous for a in arrays)
