@@ -5,6 +5,8 @@ from __future__ import annotations
 import gymnasium as gym
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import crawler_env
 import crawler_env.gaits
@@ -237,3 +239,52 @@ def test_a_sampled_batch_is_one_allocation_of_disjoint_arrays(space):
         a[...] = j
     for j, a in enumerate(arrays):
         assert np.all(a == j), names[j]
+
+
+_CHAIN_KEYWORDS = st.fixed_dictionaries(
+    dict(
+        n_masses=st.integers(2, 5),
+        waveform=st.sampled_from(["smooth", "piecewise_linear"]),
+        harmonics=st.integers(1, 3),
+        grip_harmonics=st.integers(0, 2),
+        knots=st.integers(2, 7),
+        grip_min=st.floats(0.0, 0.9),
+        mu_forward=st.floats(0.05, 1.0),
+        mu_backward=st.floats(0.05, 1.0),
+        period=st.floats(0.2, 2.0),
+        n_steps=st.integers(16, 300),
+    )
+)
+_BODY_KEYWORDS = st.fixed_dictionaries(
+    dict(
+        cells=st.integers(2, 30),
+        grip_min=st.floats(0.0, 0.9),
+        period=st.floats(0.2, 2.0),
+        max_amplitude=st.floats(0.05, 0.9),
+        max_waves=st.floats(0.2, 3.0),
+        n_steps=st.integers(16, 300),
+    )
+)
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+@settings(max_examples=8)
+@given(data=st.data())
+def test_every_env_scores_a_gait_as_its_checked_crawler_solves(env_id, data):
+    # the batch path (compiled sampler, one solve for the batch) against each gait's checked crawler through
+    # ``limit_cycle``, on keywords and contexts away from the defaults: a piecewise-linear space whose knots
+    # missed the grid's nodes was 1-5 % off here
+    keywords = data.draw(_BODY_KEYWORDS if "Continuous" in env_id else _CHAIN_KEYWORDS)
+    task = gym.make(env_id, slope_range=(0.0, 0.05), friction_scale_range=(0.7, 1.3), **keywords).unwrapped.task
+    rng = np.random.default_rng(data.draw(st.integers(0, 2**16)))
+    actions = rng.uniform(-1.0, 1.0, (3, task.dim))
+    contexts = task.ranges.array[:, 0] + (task.ranges.array[:, 1] - task.ranges.array[:, 0]) * rng.random((3, 3))
+    result = task.evaluate(actions, contexts)
+    for a, c, got, valid in zip(actions, contexts, result.velocity_low, result.valid):
+        try:
+            cycle = crawler_env.limit_cycle(task.space.crawler(a, c), task.n_steps)
+        except ValueError:  # no attribute: the friction cannot hold the load
+            assert not valid
+            continue
+        assert bool(valid) == cycle.converged
+        assert got == pytest.approx(cycle.velocity_range[0], rel=1e-9, abs=1e-12)
