@@ -1767,7 +1767,8 @@ def monotone_attractor_batch(searches, raw):
     depend on its block: bit-identical for any thread count.
     """
     G = raw.period.shape[0]
-    out = AttractorBatch(*(np.empty(G) for _ in range(6)), np.empty(G, dtype=np.int64), np.empty(G, dtype=np.int64))
+    floats, ints = np.empty((6, G)), np.empty((2, G), dtype=np.int64)  # rows: two allocations, not eight
+    out = AttractorBatch(*floats, *ints)
     run_blocks(_attractor_block, G, (searches, raw, out), per_thread=4)
     return out
 

@@ -510,7 +510,7 @@ class DiscreteGaitSpace:
         # the inputs are checked, so the arrays are valid by construction but for float64 overflow: of the
         # per-gait forces (mu = force * grip, grips in [grip_min, 1]), loads and masses, or of the slip
         # offsets w = dz / h (z, bounded link lengths, cannot overflow)
-        if not out.finite.all():
+        if np.count_nonzero(out.finite) < B:  # (ndarray.all's dispatch costs a single gait more)
             raise ValueError(
                 "the gaits' forces or slip offsets overflow float64: mass, mass_scale, friction_scale, the "
                 "friction coefficients or the period are too extreme"

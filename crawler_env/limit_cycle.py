@@ -412,28 +412,40 @@ def _monotone(
     lo, hi = r.v_minus[at], r.v_plus[at]
     scale = sampled.velocity_scale
     out = _run_monotone(sampled, lo, hi, scale, tol)
-    messages = np.where(out.alpha == out.beta, _CERTIFIED, _EDGES).astype(object)
-    width = out.beta - out.alpha
     st = out.status
-    borderline = np.flatnonzero((st == K.STATUS_OK) & (width > tol.width * scale) & (width < BORDERLINE * scale))
-    for j in borderline if resample is not None else ():
-        g = int(idx[j])
-        verdict = _refine(g, sampled.n_steps, resample, lo[j : j + 1], hi[j : j + 1], scale[j : j + 1], tol, width[j])
-        if verdict is not None:
-            fine, r.n_steps[g], messages[j] = verdict  # the others keep the batch's steps
-            for mine, refined in zip(out, fine):
-                mine[j] = refined[0]
+    width_tol = tol.width * scale
+    refined: dict[int, str] = {}
+    if resample is not None:
+        width = out.beta - out.alpha
+        wide = width > width_tol
+        if np.count_nonzero(wide):  # a narrow window may be a step artefact: re-checked on finer samplings
+            for j in np.flatnonzero(wide & (st == K.STATUS_OK) & (width < BORDERLINE * scale)):
+                g = int(idx[j])
+                verdict = _refine(g, sampled.n_steps, resample, lo[j : j + 1], hi[j : j + 1], scale[j : j + 1], tol, width[j])
+                if verdict is not None:
+                    fine, r.n_steps[g], refined[g] = verdict  # the others keep the batch's steps
+                    for mine, finer in zip(out, fine):
+                        mine[j] = finer[0]
     ok = (st == K.STATUS_OK) & np.isfinite(out.alpha)
     T = sampled.period
+    # every field as if each search had finished, then the few that did not (numpy calls, not gaits, are what a
+    # single env's step pays for here)
     r.alpha[at], r.beta[at] = out.alpha, out.beta
-    r.unique[at] = ok & (out.beta - out.alpha <= tol.width * scale)
-    r.velocity_low[at] = np.where(ok, out.dx_alpha / T, np.nan)
-    r.velocity_high[at] = np.where(ok, out.dx_beta / T, np.nan)
-    r.average_velocity[at] = r.velocity_low[at]
+    r.unique[at] = ok & (out.beta - out.alpha <= width_tol)
+    r.velocity_low[at], r.velocity_high[at] = out.dx_alpha / T, out.dx_beta / T
     r.derivative[at], r.residual[at], r.periods[at] = out.derivative, out.residual, out.periods
     r.converged[at] = ok
-    r.message[at] = np.where(ok, messages, _UNFINISHED)
-    r.status[at] = np.where(ok | (st != K.STATUS_OK), st, STATUS_PERIODS)
+    r.status[at] = st
+    r.message[at] = np.where(out.alpha == out.beta, _CERTIFIED, _EDGES)
+    for g, why in refined.items():
+        r.message[g] = why
+    unfinished = ~ok
+    if np.count_nonzero(unfinished):
+        failed = idx[unfinished]
+        r.velocity_low[failed] = r.velocity_high[failed] = np.nan
+        r.message[failed] = _UNFINISHED
+        r.status[idx[unfinished & (st == K.STATUS_OK)]] = STATUS_PERIODS  # "finished" without a finite edge
+    r.average_velocity[at] = r.velocity_low[at]
     if from_rest:
         for j in np.flatnonzero(ok & ~r.unique[at]):
             g = int(idx[j])

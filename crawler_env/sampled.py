@@ -14,6 +14,7 @@ with a leading batch axis of G gaits of the same structure. On step k,
 
 from __future__ import annotations
 
+import functools
 import math
 import operator
 from collections.abc import Sequence
@@ -198,7 +199,10 @@ class SampledCrawler:
                 "cond:Dcoer fails and there is no attractor (e.g. a slope steeper than the friction allows, "
                 "or no friction at all)"
             )
-        return np.where(bad, np.nan, lo), np.where(bad, np.nan, hi)
+        lo, hi = lo.copy(), hi.copy()  # (the summary's own stay as they are)
+        if np.count_nonzero(bad):  # masks rather than np.where, whose SIMD select slows the kernels run next (measured)
+            lo[bad] = hi[bad] = np.nan
+        return lo, hi
 
 
 def _validate(s: SampledCrawler) -> None:
@@ -339,13 +343,20 @@ def one_allocation(shapes: dict[str, tuple[int, ...]]) -> dict[str, np.ndarray]:
     batch of several ~1 MB arrays was returned to the system on every free and page-faulted back
     in on every step (a third of a vector env's sampling time).
     """
-    buffer = np.empty(sum(math.prod(s) for s in shapes.values()))
-    arrays, start = {}, 0
-    for name, shape in shapes.items():
+    size, layout = _layout(tuple(shapes.items()))
+    buffer = np.empty(size)
+    return {name: buffer[start:stop].reshape(shape) for name, start, stop, shape in layout}
+
+
+@functools.lru_cache(maxsize=256)
+def _layout(shapes: tuple[tuple[str, tuple[int, ...]], ...]) -> tuple[int, tuple[tuple[str, int, int, tuple[int, ...]], ...]]:
+    """``one_allocation``'s buffer size and each array's (name, start, stop, shape) in it."""
+    layout, start = [], 0
+    for name, shape in shapes:
         stop = start + math.prod(shape)
-        arrays[name] = buffer[start:stop].reshape(shape)
+        layout.append((name, start, stop, shape))
         start = stop
-    return arrays
+    return start, tuple(layout)
 
 
 def _unchecked(arrays: dict[str, np.ndarray], paths: dict[str, bool | None] | None = None) -> SampledCrawler:

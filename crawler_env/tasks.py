@@ -15,6 +15,7 @@ as Gymnasium's ``MujocoEnv.do_simulation`` is the door to MuJoCo. Nothing here i
 from __future__ import annotations
 
 from dataclasses import dataclass, fields, is_dataclass
+from functools import cached_property
 from typing import Protocol, runtime_checkable
 
 import numpy as np
@@ -123,8 +124,16 @@ class ContextRanges:
 
     def draw(self, rng: np.random.Generator) -> np.ndarray:
         """One context uniformly within the ranges, shape (3,) (``rng.uniform`` without its per-call cost)."""
+        low, width = self._low_width
+        return low + width * rng.random(3)
+
+    @cached_property
+    def _low_width(self) -> tuple[np.ndarray, np.ndarray]:
+        """The ranges' lower ends and widths, (3,) each, read-only (every env reset draws from them)."""
         r = self.array
-        return r[:, 0] + (r[:, 1] - r[:, 0]) * rng.random(3)
+        low, width = r[:, 0], r[:, 1] - r[:, 0]
+        low.flags.writeable = width.flags.writeable = False
+        return low, width
 
     def box(self) -> tuple[np.ndarray, np.ndarray]:
         """Observation bounds of a context (float32, (3,) each): what is physically admissible."""
@@ -173,7 +182,7 @@ class TaskResult:
 
     def item(self, g: int) -> dict:
         """Gait g's fields as Python scalars (a single env's info)."""
-        return {name: getattr(self, name)[g].item() for name in _INFO_FIELDS}
+        return {name: getattr(self, name).item(g) for name in _INFO_FIELDS}
 
 
 _INFO_FIELDS = tuple(f.name for f in fields(TaskResult) if f.name != "reward")
@@ -340,9 +349,13 @@ class GaitTask:
                 velocity[g] = rep.average_velocity[0] if rep.converged[0] else np.nan
                 valid[g] = bool(rep.converged[0])
         cost = self.space.actuation_cost(a, self.n_steps) if self.cost_weight else np.zeros(a.shape[0])
-        forward = np.where(valid, velocity / self.space.velocity_unit, 0.0)
+        # masks rather than np.where: numpy's SIMD select slows the compiled kernels of the next step (measured)
+        invalid = ~valid
+        forward = velocity / self.space.velocity_unit
+        forward[invalid] = 0.0
         ctrl = -self.cost_weight * cost
-        reward = np.where(valid, forward + ctrl, self.failure_reward)
+        reward = forward + ctrl
+        reward[invalid] = self.failure_reward
         return TaskResult(
             reward, forward, ctrl, cost, velocity, lc.velocity_low, lc.velocity_high, lc.alpha, lc.beta, lc.unique, lc.periods,
             lc.residual, valid,

@@ -153,6 +153,10 @@ def actions(value: object, dim: int) -> np.ndarray:
         a = a[None]
     if a.ndim != 2 or a.shape[1] != dim:
         raise ValueError(f"actions must have shape (d,) or (B, d) with d = {dim}, got {np.shape(value)}")
-    if not np.isfinite(a).all():
+    if np.count_nonzero(np.isfinite(a)) < a.size:
         raise ValueError("actions must be finite (got NaN or infinity)")
-    return np.minimum(np.maximum(a, -1.0), 1.0)  # np.clip's own dispatch costs twice this on one action
+    # clipped in place (``a`` is astype's copy) by masks: numpy's SIMD minimum / maximum (and clip) measured 10 us
+    # slower on a single env's step, most of it in the compiled kernels run just after them
+    a[a > 1.0] = 1.0
+    a[a < -1.0] = -1.0
+    return a
