@@ -241,29 +241,22 @@ def test_a_sampled_batch_is_one_allocation_of_disjoint_arrays(space):
         assert np.all(a == j), names[j]
 
 
+# what every gait space takes, then each kind's own
+_SPACE_KEYWORDS = dict(grip_min=st.floats(0.0, 0.9), period=st.floats(0.2, 2.0), n_steps=st.integers(16, 300))
 _CHAIN_KEYWORDS = st.fixed_dictionaries(
     dict(
+        _SPACE_KEYWORDS,
         n_masses=st.integers(2, 5),
         waveform=st.sampled_from(["smooth", "piecewise_linear"]),
         harmonics=st.integers(1, 3),
         grip_harmonics=st.integers(0, 2),
         knots=st.integers(2, 7),
-        grip_min=st.floats(0.0, 0.9),
         mu_forward=st.floats(0.05, 1.0),
         mu_backward=st.floats(0.05, 1.0),
-        period=st.floats(0.2, 2.0),
-        n_steps=st.integers(16, 300),
     )
 )
 _BODY_KEYWORDS = st.fixed_dictionaries(
-    dict(
-        cells=st.integers(2, 30),
-        grip_min=st.floats(0.0, 0.9),
-        period=st.floats(0.2, 2.0),
-        max_amplitude=st.floats(0.05, 0.9),
-        max_waves=st.floats(0.2, 3.0),
-        n_steps=st.integers(16, 300),
-    )
+    dict(_SPACE_KEYWORDS, cells=st.integers(2, 30), max_amplitude=st.floats(0.05, 0.9), max_waves=st.floats(0.2, 3.0))
 )
 
 
