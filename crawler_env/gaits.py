@@ -10,9 +10,12 @@ the gaits; this layer only builds them). Decoding always yields a valid gait:
 
 ``waveform="smooth"``: ``s_j`` and ``r_i`` are Fourier series; an action holds, per link,
 ``H`` cosine then ``H`` sine coefficients, and per mass a mean and ``Hg`` cosine then
-``Hg`` sine coefficients. A raw series ``f`` whose peak over the period exceeds 1 is
-divided by that peak (measured on 512 points), so the map is the identity
-(invertible: ``encode``) wherever ``max |f| <= 1``.
+``Hg`` sine coefficients. A raw series ``f`` of ``H`` harmonics is divided by a bound on its
+peak where that bound exceeds 1: its largest value on 512 points times
+``1 / (1 - (pi H / 512)^2 / 2)``, which no trigonometric polynomial of degree ``H`` exceeds
+(Bernstein's inequality; 1 + 7.5e-5 for H = 2), so ``|s| <= 1`` between the points too and the
+grips never leave ``[grip_min, 1]``; the map is the identity (invertible: ``encode``) wherever
+that bound is at most 1.
 
 ``waveform="piecewise_linear"``: ``s_j`` and ``r_i`` interpolate linearly through
 ``K`` equally spaced knots per period whose values are the action entries (identity,
@@ -106,12 +109,22 @@ class _Waveform(NamedTuple):
         peak: the basis on the ``_PEAK_POINTS`` times a series' peak is taken at, transposed, (D, 512).
         knot: the knot before each time, (n,) (piecewise linear; (0,) otherwise).
         frac: where each time lies between that knot and the next, in [0, 1), (n,).
+        bound: what a series' largest value on the peak times is multiplied by to bound its peak over the
+            period (``_peak_bound``; 1 for knots, whose peak is a knot's value).
     """
 
     basis: np.ndarray
     peak: np.ndarray
     knot: np.ndarray
     frac: np.ndarray
+    bound: float
+
+
+def _peak_bound(harmonics: int) -> float:
+    """``1 / (1 - (pi H / M)^2 / 2)`` for M = ``_PEAK_POINTS``: a trigonometric polynomial of degree H has
+    ``|f''| <= H^2 w^2 max|f|`` (Bernstein), so its peak, at most T / (2 M) from a sample, exceeds the largest
+    sample by at most ``(pi H / M)^2 / 2`` of itself; the largest sample times this bounds the peak."""
+    return 1.0 / (1.0 - 0.5 * (harmonics * np.pi / _PEAK_POINTS) ** 2)
 
 
 @functools.lru_cache(maxsize=64)
@@ -124,11 +137,11 @@ def _waveform(period: float, waveform: str, dim: int, with_mean: bool, grid: str
         tt = np.mod(t, period)
         j = np.minimum((tt / period * dim).astype(np.int64), dim - 1)
         frac = (tt - tk[j]) / (tk[1] - tk[0])
-        return _Waveform(np.zeros((0, 0)), np.zeros((0, 0)), j, frac)
+        return _Waveform(np.zeros((0, 0)), np.zeros((0, 0)), j, frac, 1.0)
     H = (dim - (1 if with_mean else 0)) // 2
     basis = np.ascontiguousarray(_fourier_basis(period, H, with_mean, grid, n_steps).T)
     peak = np.ascontiguousarray(_fourier_basis(period, H, with_mean, "peak", 0).T)
-    return _Waveform(basis, peak, np.zeros(0, dtype=np.int64), np.zeros(0))
+    return _Waveform(basis, peak, np.zeros(0, dtype=np.int64), np.zeros(0), _peak_bound(H))
 
 
 @njit(cache=True)
@@ -145,12 +158,13 @@ def _signal(coeffs, wave, out):
             out[p] = coeffs[j] * (1 - f) + coeffs[nxt] * f
         return
     D, n_peak = wave.peak.shape
-    peak = 1.0
+    sampled = 0.0
     for p in range(n_peak):
         s = 0.0
         for d in range(D):
             s += coeffs[d] * wave.peak[d, p]
-        peak = max(peak, abs(s))
+        sampled = max(sampled, abs(s))
+    peak = max(1.0, sampled * wave.bound)
     out[:] = 0.0
     for d in range(D):
         c = coeffs[d]
@@ -557,7 +571,7 @@ class DiscreteGaitSpace:
         for c in coeffs:
             mean, rest = (c[0], c[1:]) if with_mean else (0.0, c)
             raw = Fourier(T, mean, cos=tuple(rest[:H]), sin=tuple(rest[H:]))
-            peak = max(1.0, float(np.max(np.abs(raw(peak_t)))))
+            peak = max(1.0, float(np.max(np.abs(raw(peak_t)))) * _peak_bound(H))
             out.append(Fourier(T, mean / peak, cos=tuple(rest[:H] / peak), sin=tuple(rest[H:] / peak)))
         return out
 

@@ -209,3 +209,25 @@ def test_piecewise_linear_gaits_solve_as_their_crawlers_for_any_knots_and_steps(
     scale = max(float(np.abs(theirs.w).max()), 1e-3)
     assert a.unique == b.unique and a.converged == b.converged
     assert a.velocity_range == pytest.approx(b.velocity_range, abs=1e-9 * scale)
+
+
+@given(
+    st.integers(1, 8),
+    st.integers(0, 4),
+    st.lists(st.floats(-1, 1, **finite), min_size=40, max_size=40),
+    st.floats(0.0, 0.5, **finite),
+)
+def test_smooth_gaits_keep_links_and_grips_in_their_ranges_between_the_peak_points(harmonics, grip_harmonics, values, grip_min):
+    # a series is bounded by its largest value on 512 points times Bernstein's factor, not that value alone
+    # (which let a grip dip below grip_min between the points: -4e-7 of full grip at grip_min = 0, a friction
+    # law the checked crawler refuses)
+    space = DiscreteGaitSpace(harmonics=harmonics, grip_harmonics=grip_harmonics, grip_min=grip_min)
+    action = np.resize(np.asarray(values), space.dim)
+    crawler = space.crawler(action)  # checks its friction laws' coefficients are non-negative
+    t = np.random.default_rng(0).uniform(0.0, space.period, 20_000)
+    for link in crawler.links:
+        assert np.all(np.abs(link(t) - space.rest_length) <= space.stroke * (1 + 1e-12))
+    weight = space.mass * ce.GRAVITY
+    for law in crawler.friction:
+        grip = law.mu_plus(t) / (space.mu_forward * weight)
+        assert np.all((grip >= grip_min - 1e-12) & (grip <= 1 + 1e-12))
