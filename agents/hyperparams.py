@@ -52,9 +52,7 @@ _DISCRETE_GAIT: dict[str, dict[str, Any]] = {
 }
 
 HYPERPARAMS: dict[str, dict[str, dict[str, Any]]] = {
-    # the learning rate decays linearly from 3e-3 to 0 (the zoo's "lin_"): 0.947-0.968 of CMA-ES over seeds 0-4 of
-    # the default run, against 0.938-0.953 at a constant 1e-3 (benchmarks/RESULTS.md)
-    "crawler_env/DiscreteGait-v0": {**_DISCRETE_GAIT, "ppo": dict(_DISCRETE_GAIT["ppo"], learning_rate="lin_3e-3")},
+    "crawler_env/DiscreteGait-v0": _DISCRETE_GAIT,
     # 4 wave parameters, a smooth landscape: PPO's mean moves too slowly at 1e-3 (0.82 of CMA-ES at 16384
     # evaluations); at 3e-3 it reaches 0.997-1.007 over seeds 0-2, above random search (benchmarks/RESULTS.md)
     "crawler_env/ContinuousGait-v0": {**_DISCRETE_GAIT, "ppo": dict(_DISCRETE_GAIT["ppo"], learning_rate=3e-3)},

@@ -10,12 +10,12 @@ the gaits; this layer only builds them). Decoding always yields a valid gait:
 
 ``waveform="smooth"``: ``s_j`` and ``r_i`` are Fourier series; an action holds, per link,
 ``H`` cosine then ``H`` sine coefficients, and per mass a mean and ``Hg`` cosine then
-``Hg`` sine coefficients. A raw series ``f`` of ``H`` harmonics is divided by a bound on its
-peak where that bound exceeds 1: its largest value on 512 points times
-``1 / (1 - (pi H / 512)^2 / 2)``, which no trigonometric polynomial of degree ``H`` exceeds
-(Bernstein's inequality; 1 + 7.5e-5 for H = 2), so ``|s| <= 1`` between the points too and the
-grips never leave ``[grip_min, 1]``; the map is the identity (invertible: ``encode``) wherever
-that bound is at most 1.
+``Hg`` sine coefficients. A raw series ``f`` whose peak over the period exceeds 1 is
+divided by that peak (measured on 512 points), so the map is the identity
+(invertible: ``encode``) wherever ``max |f| <= 1``. Between the 512 points the series may exceed
+1 by up to ``(pi H / 512)^2 / 2`` of its peak (Bernstein's inequality: 7.5e-5 for H = 2), so links
+and grips may leave their ranges by that much of the stroke and the grip span; a grip is never
+below 0 (clipped there: at ``grip_min = 0`` it would otherwise turn a friction law negative).
 
 ``waveform="piecewise_linear"``: ``s_j`` and ``r_i`` interpolate linearly through
 ``K`` equally spaced knots per period whose values are the action entries (identity,
@@ -38,7 +38,7 @@ from ._threads import run_blocks
 from .friction import anisotropic_dry
 from .models import DEFAULT_STEPS, GRAVITY, MAX_STEPS, DiscreteCrawler, chain_row, gravity_force, kinks_at, step_ends
 from .sampled import SampledCrawler, dry_point_batch, one_allocation
-from .schedules import Affine, Fourier, PiecewiseLinear
+from .schedules import Affine, Clipped, Fourier, PiecewiseLinear
 
 __all__ = ["Context", "DiscreteGaitSpace", "DecodedGait"]
 
@@ -109,22 +109,12 @@ class _Waveform(NamedTuple):
         peak: the basis on the ``_PEAK_POINTS`` times a series' peak is taken at, transposed, (D, 512).
         knot: the knot before each time, (n,) (piecewise linear; (0,) otherwise).
         frac: where each time lies between that knot and the next, in [0, 1), (n,).
-        bound: what a series' largest value on the peak times is multiplied by to bound its peak over the
-            period (``_peak_bound``; 1 for knots, whose peak is a knot's value).
     """
 
     basis: np.ndarray
     peak: np.ndarray
     knot: np.ndarray
     frac: np.ndarray
-    bound: float
-
-
-def _peak_bound(harmonics: int) -> float:
-    """``1 / (1 - (pi H / M)^2 / 2)`` for M = ``_PEAK_POINTS``: a trigonometric polynomial of degree H has
-    ``|f''| <= H^2 w^2 max|f|`` (Bernstein), so its peak, at most T / (2 M) from a sample, exceeds the largest
-    sample by at most ``(pi H / M)^2 / 2`` of itself; the largest sample times this bounds the peak."""
-    return 1.0 / (1.0 - 0.5 * (harmonics * np.pi / _PEAK_POINTS) ** 2)
 
 
 @functools.lru_cache(maxsize=64)
@@ -137,11 +127,11 @@ def _waveform(period: float, waveform: str, dim: int, with_mean: bool, grid: str
         tt = np.mod(t, period)
         j = np.minimum((tt / period * dim).astype(np.int64), dim - 1)
         frac = (tt - tk[j]) / (tk[1] - tk[0])
-        return _Waveform(np.zeros((0, 0)), np.zeros((0, 0)), j, frac, 1.0)
+        return _Waveform(np.zeros((0, 0)), np.zeros((0, 0)), j, frac)
     H = (dim - (1 if with_mean else 0)) // 2
     basis = np.ascontiguousarray(_fourier_basis(period, H, with_mean, grid, n_steps).T)
     peak = np.ascontiguousarray(_fourier_basis(period, H, with_mean, "peak", 0).T)
-    return _Waveform(basis, peak, np.zeros(0, dtype=np.int64), np.zeros(0), _peak_bound(H))
+    return _Waveform(basis, peak, np.zeros(0, dtype=np.int64), np.zeros(0))
 
 
 @njit(cache=True)
@@ -158,13 +148,12 @@ def _signal(coeffs, wave, out):
             out[p] = coeffs[j] * (1 - f) + coeffs[nxt] * f
         return
     D, n_peak = wave.peak.shape
-    sampled = 0.0
+    peak = 1.0
     for p in range(n_peak):
         s = 0.0
         for d in range(D):
             s += coeffs[d] * wave.peak[d, p]
-        sampled = max(sampled, abs(s))
-    peak = max(1.0, sampled * wave.bound)
+        peak = max(peak, abs(s))
     out[:] = 0.0
     for d in range(D):
         c = coeffs[d]
@@ -216,7 +205,7 @@ def _decode_one(lc, gc, chains, links, grips):
     for i in range(gc.shape[0]):
         _signal(gc[i], chains.grips, sig)
         for k in range(grips.shape[0]):
-            grips[k, i] = chains.grip_min + half * (1 + sig[k])
+            grips[k, i] = max(0.0, chains.grip_min + half * (1 + sig[k]))  # a grip never pulls (see the module docstring)
 
 
 @njit(cache=True)
@@ -553,7 +542,7 @@ class DiscreteGaitSpace:
         lc, gc = self._split(a)
         links = [Affine(s, self.stroke, self.rest_length) for s in self._schedules(lc[0], with_mean=False)]
         half = 0.5 * (1 - self.grip_min)
-        grips = [Affine(s, half, self.grip_min + half) for s in self._schedules(gc[0], with_mean=True)]
+        grips = [Clipped(Affine(s, half, self.grip_min + half), 0.0, np.inf) for s in self._schedules(gc[0], with_mean=True)]
         weight = self.mass * mscale * GRAVITY * fscale
         laws = [anisotropic_dry(Affine(g, self.mu_forward * weight), Affine(g, self.mu_backward * weight)) for g in grips]
         masses = (self.mass * mscale,) * self.n_masses
@@ -571,7 +560,7 @@ class DiscreteGaitSpace:
         for c in coeffs:
             mean, rest = (c[0], c[1:]) if with_mean else (0.0, c)
             raw = Fourier(T, mean, cos=tuple(rest[:H]), sin=tuple(rest[H:]))
-            peak = max(1.0, float(np.max(np.abs(raw(peak_t)))) * _peak_bound(H))
+            peak = max(1.0, float(np.max(np.abs(raw(peak_t)))))
             out.append(Fourier(T, mean / peak, cos=tuple(rest[:H] / peak), sin=tuple(rest[H:] / peak)))
         return out
 

@@ -21,6 +21,7 @@ __all__ = [
     "Constant",
     "Fourier",
     "PiecewiseLinear",
+    "Clipped",
     "FunctionSchedule",
     "Affine",
     "Sum",
@@ -219,6 +220,41 @@ class Affine(Schedule):
     def rate(self, t0: np.ndarray, t1: np.ndarray) -> np.ndarray:
         """``scale`` times the base schedule's difference quotients over ``[t0, t1]``."""
         return self.scale * self.base.rate(t0, t1)
+
+
+@dataclass(frozen=True)
+class Clipped(Schedule):
+    """``s(t) = min(high, max(low, base(t)))``: a schedule kept inside ``[low, high]`` (either end may be infinite).
+
+    A smooth gait space's grips are ``Clipped(..., 0, inf)``: never negative. The clip's own kinks are not
+    put on the solver's grid (they are not known in advance).
+    """
+
+    base: Schedule
+    low: float = -np.inf
+    high: float = np.inf
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.base, Schedule):
+            raise TypeError(f"Clipped needs a Schedule as base, got {self.base!r}")
+        low, high = float(self.low), float(self.high)
+        if np.isnan(low) or np.isnan(high) or not low <= high:
+            raise ValueError(f"Clipped needs low <= high (not NaN), got {self.low!r}, {self.high!r}")
+        object.__setattr__(self, "low", low)
+        object.__setattr__(self, "high", high)
+
+    @property
+    def period(self) -> float | None:  # type: ignore[override]
+        """The base schedule's period, s."""
+        return self.base.period
+
+    def __call__(self, t: np.ndarray | float) -> np.ndarray:
+        return np.clip(np.asarray(self.base(t), dtype=float), self.low, self.high)
+
+    @property
+    def breakpoints(self) -> tuple[float, ...]:
+        """The base schedule's kink times, s (not the clip's own)."""
+        return self.base.breakpoints
 
 
 @dataclass(frozen=True)

@@ -217,17 +217,22 @@ def test_piecewise_linear_gaits_solve_as_their_crawlers_for_any_knots_and_steps(
     st.lists(st.floats(-1, 1, **finite), min_size=40, max_size=40),
     st.floats(0.0, 0.5, **finite),
 )
-def test_smooth_gaits_keep_links_and_grips_in_their_ranges_between_the_peak_points(harmonics, grip_harmonics, values, grip_min):
-    # a series is bounded by its largest value on 512 points times Bernstein's factor, not that value alone
-    # (which let a grip dip below grip_min between the points: -4e-7 of full grip at grip_min = 0, a friction
-    # law the checked crawler refuses)
+def test_smooth_gaits_never_pull_and_stay_within_bernsteins_bound_off_peak_points(harmonics, grip_harmonics, values, grip_min):
+    # a series divided by its largest value on 512 points may exceed 1 between them, by at most (pi H / 512)^2 / 2
+    # of its peak: a grip then dipped below 0 at grip_min = 0 (-4e-7 of full grip, a friction law the checked
+    # crawler refused while the env scored the gait); grips are clipped at 0, the rest stays within that bound
     space = DiscreteGaitSpace(harmonics=harmonics, grip_harmonics=grip_harmonics, grip_min=grip_min)
     action = np.resize(np.asarray(values), space.dim)
-    crawler = space.crawler(action)  # checks its friction laws' coefficients are non-negative
+    crawler = space.crawler(action)  # refuses a negative friction coefficient
     t = np.random.default_rng(0).uniform(0.0, space.period, 20_000)
+    excess = {h: 1.0 / (1.0 - 0.5 * (h * np.pi / 512) ** 2) - 1.0 for h in (harmonics, grip_harmonics)}
     for link in crawler.links:
-        assert np.all(np.abs(link(t) - space.rest_length) <= space.stroke * (1 + 1e-12))
-    weight = space.mass * ce.GRAVITY
+        assert np.all(np.abs(link(t) - space.rest_length) <= space.stroke * (1 + excess[harmonics] + 1e-12))
+    weight, span = space.mass * ce.GRAVITY, 1.0 - grip_min
     for law in crawler.friction:
         grip = law.mu_plus(t) / (space.mu_forward * weight)
-        assert np.all((grip >= grip_min - 1e-12) & (grip <= 1 + 1e-12))
+        assert np.all(grip >= 0.0)
+        slack = span * excess[grip_harmonics] + 1e-12
+        assert np.all((grip >= grip_min - slack) & (grip <= 1 + slack))
+    sampled = space.sample(action, None, 300)  # the batch path: the same grips at its times, never negative
+    assert np.all(sampled.mu_plus >= 0.0) and np.all(sampled.mu_minus >= 0.0)
