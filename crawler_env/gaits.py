@@ -57,14 +57,14 @@ def _grid(period: float, grid: str, n_steps: int, knots: int = 0) -> np.ndarray:
     if grid == "peak":
         t = np.linspace(0.0, period, _PEAK_POINTS, endpoint=False)
     else:
-        t = np.linspace(0.0, period, n_steps + 1) if knots == 0 else step_ends(period, n_steps, _knot_times(period, knots))
+        t = step_ends(period, n_steps, _knot_times(period, knots))  # no knots: n_steps equal steps
         t = 0.5 * (t[1:] + t[:-1]) if grid == "midpoints" else t
     t.flags.writeable = False
     return t
 
 
 def _knot_times(period: float, knots: int) -> np.ndarray:
-    """The knots of a piecewise-linear space's signals, ``j T / K`` for j = 0 ... K - 1, s."""
+    """The knots of a piecewise-linear space's signals, ``j T / K`` for j = 0 ... K - 1, s (none for K = 0)."""
     return np.linspace(0.0, period, knots + 1)[:-1]
 
 
@@ -95,7 +95,7 @@ def _shape_kinks(period: float, n_steps: int, knots: int) -> np.ndarray:
     schedules' breakpoints; none for smooth shapes. The integrator neither carries a stuck contact nor
     takes a slip offset's slope across a kink."""
     t = _grid(period, "nodes", n_steps, knots)
-    kinks = kinks_at(t, _knot_times(period, knots) if knots else np.zeros(0), period)
+    kinks = kinks_at(t, _knot_times(period, knots), period)
     kinks.flags.writeable = False
     return kinks
 
@@ -511,7 +511,7 @@ class DiscreteGaitSpace:
         out = _ChainArrays(**arrays)
         run_blocks(_sample_block, B, ((lc, gc), chains, out), min_rows=8)
         # the inputs are checked, so the arrays are valid by construction but for float64 overflow: of the
-        # per-gait forces (mu = force * grip, grips in [grip_min, 1]), loads and masses, or of the slip
+        # per-gait forces (mu = force * grip, grips bounded: module docstring), loads and masses, or of the slip
         # offsets w = dz / h (z, bounded link lengths, cannot overflow)
         if np.count_nonzero(out.finite) < B:  # (ndarray.all's dispatch costs a single gait more)
             raise ValueError(
@@ -552,7 +552,7 @@ class DiscreteGaitSpace:
         """The bounded signals of ``_signal`` as schedules, coeffs (C, D)."""
         T = self.period
         if self.waveform == "piecewise_linear":
-            tk = tuple(np.linspace(0.0, T, self.knots + 1)[:-1])
+            tk = tuple(_knot_times(T, self.knots))  # where the batch path's grid puts its kinks too
             return [PiecewiseLinear(T, tk, tuple(c)) for c in coeffs]
         H = (coeffs.shape[1] - (1 if with_mean else 0)) // 2
         peak_t = _grid(T, "peak", 0)
