@@ -32,7 +32,7 @@ def summary(metrics: dict) -> str:
         "-" * 44,
         f"fraction of CMA-ES: {frac:.3f}" if frac else "fraction of CMA-ES: n/a",
         f"unique gait: {chk['unique']}; converges regardless of initial state: {chk['converges_regardless']} "
-        f"({len(chk['v0'])} initial states)",
+        f"({len(chk['v0'])} initial states: {chk['verdict']})",
         *([f"closed loop: {metrics['closed_loop_check']['verdict']}"] if metrics.get("closed_loop_check") else []),
         *(
             [f"closed loop's slowest regime: {frac_cl:.3f} of CMA-ES's best fixed gait"]

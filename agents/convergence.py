@@ -23,6 +23,9 @@ class ConvergenceCheck:
         unique: ``limit_cycle``'s verdict.
         agrees: every orbit converged and the spread of limits agrees with ``[alpha, beta]``.
         converges_regardless: unique verdict AND every orbit reached that one cycle.
+        verdict: the same in words, as ``ClosedLoopCheck.verdict``: one cycle from every state; undecided
+            where an orbit did not settle within the period budget (a map that barely contracts); else
+            depends on the initial state.
     """
 
     v0: np.ndarray
@@ -35,6 +38,7 @@ class ConvergenceCheck:
     unique: bool
     agrees: bool
     converges_regardless: bool
+    verdict: str
 
     def to_dict(self) -> dict:
         """The check as JSON-ready values (arrays as lists)."""
@@ -59,6 +63,22 @@ def convergence_check(sampled: SampledCrawler, n_states: int = 21, spread: float
     spread_ok = rep.limit.max() - rep.limit.min() <= (lc.beta - lc.alpha) + 2 * eps
     agrees = bool(rep.all_converged and inside.all() and spread_ok)
     regardless = bool(lc.unique and agrees and np.ptp(rep.limit) <= 2 * eps)
+    if regardless:
+        verdict = "one cycle from every state"
+    elif not rep.all_converged:
+        verdict = f"undecided: {int(np.sum(~rep.converged))} of {v0.size} orbits did not settle within the period budget"
+    else:
+        verdict = f"depends on the initial state: limits over [{rep.limit.min():.6g}, {rep.limit.max():.6g}] m/s"
     return ConvergenceCheck(
-        v0, rep.limit, rep.average_velocity, rep.periods, rep.finite_time, lc.alpha, lc.beta, lc.unique, agrees, regardless
+        v0,
+        rep.limit,
+        rep.average_velocity,
+        rep.periods,
+        rep.finite_time,
+        lc.alpha,
+        lc.beta,
+        lc.unique,
+        agrees,
+        regardless,
+        verdict,
     )

@@ -1,14 +1,24 @@
 """The batched certified limit cycles against the compute floor of the same arithmetic, in one run.
 
-The floor is a minimal numba kernel: on the same sampled gaits (default gait space, ``--steps``
-steps), a closed-form free-flight step per table row with every contact's dry force picked by the
-sign of its slip, ``v += h (B - sum_i mu_i^{+/-} sign(v + w_i)) / M``, and nothing else: no events,
-no sticking, no verdict. It integrates ``--periods`` periods per gait (2.15, the full periods per
-gait issue 9 measured the certified search to integrate; the search itself counts Poincare-map
-evaluations, most of them joined to the previous motion after a few steps). One thread; best of
-``--repeats`` wall times. The certified path runs twice: the kernel alone on one prebuilt
-``SampledCrawler`` (``ce.limit_cycles``), and what an env pays (``GaitTask.solve``: decode, sample,
-solve), each on one thread and on every thread numba has.
+Two floors, minimal numba kernels on the same sampled gaits (default gait space, ``--steps`` steps),
+each integrating ``--periods`` periods per gait (2.15, the full periods per gait issue 9 measured the
+certified search to integrate; the search itself counts Poincare-map evaluations, most of them joined
+to the previous motion after a few steps), one thread, best of ``--repeats`` wall times:
+
+- the sign floor: per step one closed-form free-flight step with every contact's dry force picked by
+  the sign of its slip at the step's start, ``v += h (B - sum_i mu_i^{+/-} sign(v + w_i)) / M``, and
+  nothing else: no events, no sticking, no verdict (a lower bound: it is not exact);
+- the exact free-flight floor: what an exact solver of dry friction cannot skip on a step, the same
+  step with each contact's slip linear in time (``w_i`` through the step's mean with the central
+  slope, as the kernels take it), each slip's sign tested at the step's end, the first crossing
+  solved in closed form, the contact's force flipped there and the rest of the step integrated on
+  (at most P + 1 segments a step); still no sticking, no table, no bounds, no verdict.
+
+The kernel's own parts are timed beside them (one thread): the per-gait table filling
+(``fill_tables`` into one scratch table) and the dissipation bounds (``summarize``). The certified
+path runs twice: the kernel alone on one prebuilt ``SampledCrawler`` (``ce.limit_cycles``), and
+what an env pays (``GaitTask.solve``: decode, sample, solve), each on one thread and on every thread
+numba has.
 
     python benchmarks/bench_floor.py [--gaits 2000] [--steps 512] [--periods 2.15] [--repeats 5]
 """
@@ -23,6 +33,7 @@ import numpy as np
 from numba import njit
 
 import crawler_env as ce
+from crawler_env import _kernels
 from crawler_env.gaits import DiscreteGaitSpace
 from crawler_env.tasks import GaitTask
 
@@ -51,6 +62,67 @@ def free_flight_floor(w, mu_plus, mu_minus, load, mass, h, steps_per_gait):
     return v_out, x_out
 
 
+@njit(cache=True, error_model="numpy")
+def exact_free_flight_floor(w, mu_plus, mu_minus, load, mass, h, steps_per_gait):
+    """Exact free flight (dry friction switched at each slip's zero crossing, no sticking) over each
+    gait's rows, ``steps_per_gait`` of them: (v, x) per gait."""
+    G, N, P = w.shape
+    v_out = np.empty(G)
+    x_out = np.empty(G)
+    side = np.empty(P)
+    for g in range(G):
+        inv = 1.0 / mass[g]
+        v = 0.0
+        x = 0.0
+        for i in range(P):
+            side[i] = 1.0 if w[g, 0, i] > 0.0 else -1.0
+        for j in range(steps_per_gait):
+            k = j % N
+            kn = k + 1 if k + 1 < N else 0
+            kp = k - 1 if k > 0 else N - 1
+            hk = h[g, k]
+            rem = hk
+            s = 0.0
+            for _ in range(P + 1):
+                f = load[g, k]
+                for i in range(P):
+                    f -= mu_plus[g, k, i] if side[i] > 0.0 else -mu_minus[g, k, i]
+                a = f * inv
+                t_ev = rem
+                ev = -1
+                for i in range(P):
+                    sig = (w[g, kn, i] - w[g, kp, i]) / (2.0 * hk)
+                    u0 = v + w[g, k, i] + sig * (s - 0.5 * hk)
+                    rate = a + sig
+                    if (u0 + rate * t_ev) * side[i] < 0.0:
+                        t = -u0 / rate
+                        if 0.0 < t < t_ev:
+                            t_ev, ev = t, i
+                x += v * t_ev + 0.5 * a * t_ev * t_ev
+                v += a * t_ev
+                s += t_ev
+                rem -= t_ev
+                if ev < 0:
+                    break
+                side[ev] = -side[ev]
+        v_out[g] = v
+        x_out[g] = x
+    return v_out, x_out
+
+
+@njit(cache=True, error_model="numpy")
+def fill_only(raw, G):
+    """The certified kernel's per-gait table filling alone, into one scratch table as it runs."""
+    N, P = raw.w.shape[1], raw.w.shape[2]
+    table = np.empty((N, _kernels.table_width(P, raw.ramp_wa.shape[2])))
+    scale = np.empty((N, P))
+    acc = 0.0
+    for g in range(G):
+        _kernels.fill_tables(g, raw, table, scale)
+        acc += table[0, 0]
+    return acc
+
+
 def best_wall(f, repeats: int) -> float:
     walls = []
     for _ in range(repeats):
@@ -76,28 +148,47 @@ def main() -> None:
     s = sampled
     floor_args = (s.w, s.mu_plus, s.mu_minus, s.load, s.mass, s.h, steps)
     free_flight_floor(*floor_args)
+    exact_free_flight_floor(*floor_args)
+    raw = sampled.raw()
+    fill_only(raw, 4)
+    _kernels.summarize(raw)
     ce.limit_cycles(sampled.select(np.arange(4)), args.steps)
     task.solve(actions[:4])
     all_threads = numba.get_num_threads()
     G = args.gaits
     floor = best_wall(lambda: free_flight_floor(*floor_args), args.repeats) / G
+    exact = best_wall(lambda: exact_free_flight_floor(*floor_args), args.repeats) / G
     rows = []
+    parts = None
     for threads in sorted({1, all_threads}):
         numba.set_num_threads(threads)
         kernel = best_wall(lambda: ce.limit_cycles(sampled, args.steps, from_rest=False), args.repeats) / G
         env = best_wall(lambda: task.solve(actions), args.repeats) / G
         rows.append((threads, kernel, env))
+        if threads == 1:
+            tables = best_wall(lambda: fill_only(raw, G), args.repeats) / G
+            bounds = best_wall(lambda: _kernels.summarize(raw), args.repeats) / G
+            parts = (tables, bounds)
     numba.set_num_threads(all_threads)
     P = sampled.w.shape[2]
     print(
         f"floor (one thread, {P} contacts, {args.periods} periods of {sampled.n_steps} steps per gait): "
         f"{floor * 1e6:.1f} us per gait = {floor / steps * 1e9:.1f} ns per step"
     )
+    print(f"exact free-flight floor (one thread): {exact * 1e6:.1f} us per gait = {exact / steps * 1e9:.1f} ns per step")
     for threads, kernel, env in rows:
         print(
-            f"certified, {threads} thread(s): ce.limit_cycles {kernel * 1e6:.1f} us per gait = {kernel / floor:.2f}x the floor; "
-            f"GaitTask.solve {env * 1e6:.1f} us per gait = {env / floor:.2f}x the floor"
+            f"certified, {threads} thread(s): ce.limit_cycles {kernel * 1e6:.1f} us per gait = "
+            f"{kernel / floor:.2f}x the sign floor, {kernel / exact:.2f}x the exact floor; "
+            f"GaitTask.solve {env * 1e6:.1f} us per gait = {env / floor:.2f}x / {env / exact:.2f}x"
         )
+    tables, bounds = parts
+    kernel1 = rows[0][1]
+    rest = kernel1 - tables - bounds
+    print(
+        f"one thread, ce.limit_cycles in parts: tables {tables * 1e6:.1f} us, bounds {bounds * 1e6:.1f} us, "
+        f"the rest (search, verdict, Python) {rest * 1e6:.1f} us per gait = {rest / exact:.2f}x the exact floor"
+    )
     if len(rows) > 1:
         (_, k1, e1), (_, kn, en) = rows[0], rows[-1]
         print(f"speed-up on {all_threads} threads: ce.limit_cycles {k1 / kn:.2f}x, GaitTask.solve {e1 / en:.2f}x")

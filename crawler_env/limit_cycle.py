@@ -37,6 +37,7 @@ __all__ = [
     "limit_cycle",
     "limit_cycles",
     "converge",
+    "contraction_bound",
 ]
 
 Resampler = Callable[[int, int], SampledCrawler]
@@ -150,6 +151,10 @@ class LimitCycle:
 
 _CERTIFIED = "certified by probes at +-width/2"
 _EDGES = "edges searched"
+_UNRESOLVED = (
+    "not resolved: the map contracts by only 1 - Phi' = {:.3g} per period, so the window {:.3g} m/s is the round-off "
+    "tolerance's (2 noise / (1 - Phi')), not a resolved family of cycles; the attractor lies in it"
+)
 _UNFINISHED = "search did not finish within max_periods"
 _NO_ATTRACTOR = "no attractor: the friction cannot hold the load (cond:Dcoer fails)"
 
@@ -415,6 +420,12 @@ def _monotone(
     st = out.status
     width_tol = tol.width * scale
     refined: dict[int, str] = {}
+    searched = out.beta != out.alpha
+    if sampled.viscous and np.count_nonzero(searched):  # a window the probes could not close: a weak contraction?
+        for j in np.flatnonzero(searched & (st == K.STATUS_OK) & np.isfinite(out.alpha)):
+            why = _contracted(j, sampled, out, tol)
+            if why is not None:
+                refined[int(idx[j])] = why
     if resample is not None:
         width = out.beta - out.alpha
         wide = width > width_tol
@@ -437,6 +448,15 @@ def _monotone(
     r.converged[at] = ok
     r.status[at] = st
     r.message[at] = np.where(out.alpha == out.beta, _CERTIFIED, _EDGES)
+    searched = out.alpha != out.beta
+    if np.count_nonzero(searched):
+        # a window no wider than the round-off tolerance allows where the map barely contracts is not a family
+        # (inside a family Phi' = 1): the map dissipates too little per period for double precision to resolve it
+        noise = tol.noise * scale
+        width = out.beta - out.alpha
+        for j in np.flatnonzero(searched & ok & (out.derivative < 1.0) & (width > width_tol)):
+            if width[j] <= 2.5 * noise[j] / (1.0 - out.derivative[j]):
+                r.message[int(idx[j])] = _UNRESOLVED.format(1.0 - out.derivative[j], width[j])
     for g, why in refined.items():
         r.message[g] = why
     unfinished = ~ok
@@ -452,6 +472,52 @@ def _monotone(
             rep = _iterate(sampled.select([j]), np.array([0.0]), tol.residual * scale[j], tol.max_periods, accelerate=True)
             if rep.converged[0]:
                 r.average_velocity[g] = rep.average_velocity[0]
+
+
+def contraction_bound(sampled: SampledCrawler) -> np.ndarray:
+    """A bound on the Poincare map's slope per gait, shape (G,): ``exp(-integral of sum_i min(c_i^+, c_i^-) / M dt)``.
+
+    Monotone friction without a Stribeck part is one-sided Lipschitz in the velocity with constant
+    ``-sum_i min(c_i^+, c_i^-) / M`` (its dry and ramp parts only jump down), so two motions approach at
+    least that fast, sticking included: with a viscous part the map is a contraction by this factor and
+    has exactly one fixed point, however weakly it contracts. 1 without a viscous part or with a
+    Stribeck part (whose rising stretches can undo the viscous slope)."""
+    rate = np.einsum("gnp,gn->g", np.minimum(sampled.c_plus, sampled.c_minus), sampled.h) / sampled.mass
+    rate = np.where(sampled.psi_n.any(axis=1), 0.0, rate)
+    return np.exp(-rate)
+
+
+def _contracted(j: int, sampled: SampledCrawler, out: K.AttractorBatch, tol: Tolerances) -> str | None:
+    """Gait j's window ``[alpha, beta]`` when its map is a contraction (``contraction_bound`` < 1): the one
+    fixed point lies in the window (its edges are where ``|g|`` leaves the round-off tolerance), so the
+    window is the round-off's, not a family of cycles. Newton inside the window locates the point; ``out``
+    gets it as alpha = beta. Returns how, or None (no contraction: the window stands)."""
+    one = sampled.select([j])
+    kappa = float(contraction_bound(one)[0])
+    if not kappa < 1.0:
+        return None
+    lo, hi = float(out.alpha[j]), float(out.beta[j])
+    v_tol = tol.residual * float(sampled.velocity_scale[j])
+    v = 0.5 * (lo + hi)
+    for _ in range(64):
+        p = poincare_pairs(one, np.zeros(1, dtype=np.int64), np.array([v]))
+        d = float(p.derivative[0])
+        step = (p.v_end[0] - v) / (1.0 - d) if d < 1.0 else 0.0
+        nxt = min(max(v + step, lo), hi)
+        if abs(nxt - v) <= v_tol:
+            break
+        v = nxt
+    else:
+        p = poincare_pairs(one, np.zeros(1, dtype=np.int64), np.array([v]))
+        d = float(p.derivative[0])
+    out.alpha[j] = out.beta[j] = v
+    out.dx_alpha[j] = out.dx_beta[j] = p.displacement[0]
+    out.derivative[j] = d
+    out.residual[j] = abs(p.v_end[0] - v)
+    return (
+        f"unique by contraction: Phi' <= {kappa:.12g} per period (the viscous part); the probes' window "
+        f"{hi - lo:.3g} m/s is round-off, Newton located the cycle in it"
+    )
 
 
 def _refine(

@@ -145,9 +145,13 @@ class SampledCrawler:
         contact with a table) and the general one (ramp cells, or a contact with a viscous part but no
         dry one, which the table folds into its affine part); None where not."""
         stribeck = True if self.psi_n.any() else None  # counts are >= 0
-        viscous = self.c_plus.any() or self.c_minus.any()  # a dry batch stops here (the full test costs 5x)
-        folded = viscous and np.any((self.mu_plus + self.mu_minus <= 0.0) & ((self.c_plus != 0.0) | (self.c_minus != 0.0)))
+        folded = self.viscous and np.any((self.mu_plus + self.mu_minus <= 0.0) & ((self.c_plus != 0.0) | (self.c_minus != 0.0)))
         return {"stribeck": stribeck, "general": True if self.ramp_wa.shape[2] > 0 or folded else None}
+
+    @cached_property
+    def viscous(self) -> bool:
+        """Whether any contact of the batch has a viscous part (computed once per batch)."""
+        return bool(self.c_plus.any() or self.c_minus.any())
 
     @property
     def t(self) -> np.ndarray:

@@ -178,11 +178,23 @@ def test_convergence_check_on_ex_dry_says_not_unique():
     assert (chk.alpha, chk.beta) == pytest.approx((-1.0, 1.0), abs=1e-9)
     inside = (chk.v0 > -1) & (chk.v0 < 1)
     np.testing.assert_allclose(chk.limit[inside], chk.v0[inside], atol=1e-12)
+    assert chk.verdict.startswith("depends on the initial state")
+
+
+def test_convergence_check_is_undecided_where_orbits_do_not_settle():
+    """A map contracting by ~1e-7 per period (dry friction, period 1e-4): orbits from beyond the attractor need
+    millions of periods, so the check must not claim the gait depends on the initial state."""
+    from crawler_env.gaits import DiscreteGaitSpace
+
+    chk = convergence_check(DiscreteGaitSpace(period=1e-4).sample(np.ones((1, 17)), n_steps=256))
+    assert not chk.converges_regardless
+    assert chk.verdict.startswith("undecided")
 
 
 def test_convergence_check_on_th_dmonot_reg_gait_is_unique():
     chk = convergence_check(ex.default_crawler().sample(256))
     assert chk.unique and chk.agrees and chk.converges_regardless
+    assert chk.verdict == "one cycle from every state"
     assert chk.finite_time.any()
 
 

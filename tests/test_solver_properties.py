@@ -8,6 +8,7 @@ from hypothesis import strategies as st
 import crawler_env as ce
 from crawler_env import _kernels as K
 from crawler_env import examples as ex
+from crawler_env.limit_cycle import contraction_bound
 from crawler_env.sampled import stack_sampled
 
 
@@ -41,6 +42,65 @@ def test_bingham_th_dstrict_unique_on_a_triangle_wave():
     base = ex.ex_dry(1.0, 1.0)
     crawler = ce.DiscreteCrawler(masses=base.masses, friction=ce.bingham(1.0, 0.05), period=1.0, positions=base.positions)
     assert ce.limit_cycle(crawler).unique
+
+
+@settings(max_examples=12)
+@given(
+    log_c=st.floats(-10.0, -1.0),
+    a=st.floats(0.3, 3.0),
+    period=st.floats(0.2, 3.0),
+    anisotropy=st.floats(1.0, 4.0),
+)
+def test_any_viscous_part_however_weak_makes_the_gait_unique_th_dstrict(log_c, a, period, anisotropy):
+    """ex:dry's family [-a, a] with any viscous part added: one cycle (th:Dstrict), v* = 0 by symmetry.
+    Below c ~ 1e-4 the probes' round-off window could not close and the verdict was 'not unique' with the
+    whole family as the attractor; the one-sided Lipschitz bound of the viscous part certifies it."""
+    c = 10.0**log_c
+    base = ex.ex_dry(a, period)
+    law = ce.FrictionLaw(mu_plus=1.0, mu_minus=1.0, c_plus=c * anisotropy, c_minus=c)
+    lc = ce.limit_cycle(ce.DiscreteCrawler(masses=base.masses, friction=law, period=period, positions=base.positions))
+    assert lc.unique and lc.converged
+    assert lc.alpha == lc.beta
+    # the mirror symmetry of ex:dry puts the cycle at 0 for isotropic viscosity; anisotropy moves it inside [-a, a]
+    assert -a <= lc.alpha <= a
+    if anisotropy == 1.0:
+        assert lc.alpha == pytest.approx(0.0, abs=1e-12 * a)
+    assert contraction_bound(base.sample(256))[0] == 1.0  # the dry ex:dry alone has no contraction bound (its family is real)
+
+
+@settings(max_examples=12)
+@given(log_c=st.floats(-10.0, 0.0), seed=st.integers(0, 2**16))
+def test_ex_incomp_is_incompetent_and_unique_at_any_viscosity(log_c, seed):
+    """ex:incomp (isotropic viscous: average velocity exactly 0 for any shape and coefficients) at any scale of
+    its coefficients: the map contracts by exp(-sum c T / M) however weakly, so the cycle is unique; the
+    average velocity is 0 to the round-off the contraction leaves (noise / (1 - kappa))."""
+    rng = np.random.default_rng(seed)
+    masses = tuple(rng.uniform(0.2, 1.0, 3))
+    coefficients = tuple(10.0**log_c * rng.uniform(0.5, 2.0, 3))
+    lc = ce.limit_cycle(ex.ex_incomp(masses=masses, coefficients=coefficients))
+    assert lc.unique and lc.converged and lc.alpha == lc.beta
+    one_minus_kappa = -np.expm1(-sum(coefficients) / sum(masses))
+    assert abs(lc.average_velocity) <= 1e-13 + 1e-13 / one_minus_kappa
+
+
+def test_a_map_that_barely_contracts_says_its_window_is_round_off():
+    """Dry friction at a tiny period (shape rates 1e3 times the friction's reach per period): the map contracts by
+    ~1e-7 per period, below what double precision resolves to the width tolerance. The verdict stays 'not
+    certified', says why, and its window holds the cycle, whose scaled velocity the averaging limit fixes
+    (the same gait at period 1e-3, resolved, gives it)."""
+    from crawler_env.gaits import DiscreteGaitSpace
+
+    action = np.ones((1, 17))
+    scaled = []
+    for period in (1e-3, 1e-4):
+        space = DiscreteGaitSpace(period=period)
+        lc = ce.limit_cycle(space.sample(action, n_steps=256))
+        unit = space.stroke / period
+        scaled.append((lc, lc.velocity_range[0] / unit, lc.velocity_range[1] / unit))
+    (fine, lo_f, hi_f), (weak, lo_w, hi_w) = scaled
+    assert fine.unique and hi_f - lo_f < 1e-5
+    assert not weak.unique and weak.message.startswith("not resolved")
+    assert lo_w <= lo_f <= hi_w and hi_w - lo_w < 2e-3
 
 
 def test_batch_equals_single():
