@@ -553,8 +553,11 @@ class ConvergenceReport:
 
     Attributes:
         v0: initial barycentre velocities at phase 0, m/s, shape (m,).
-        limit: phase-0 velocity of the cycle each reaches, m/s, shape (m,).
-        average_velocity: that cycle's average velocity, m/s, shape (m,).
+        limit: phase-0 velocity of the cycle each reaches, m/s, shape (m,); where ``converged`` is False,
+            where the orbit stood after ``max_periods`` periods.
+        average_velocity: that cycle's average velocity, m/s, shape (m,); NaN where ``converged`` is False
+            (no cycle reached: from far beyond the dissipation bounds dry friction slows a crawler by at
+            most its friction per mass, so an orbit may need more periods than the budget).
         periods: periods until within tolerance of the limit (exactly on it if finite-time).
         finite_time: reached exactly, in finite time (a contact sticks on the way).
         converged: within ``max_periods``.
