@@ -499,8 +499,10 @@ def _contracted(j: int, sampled: SampledCrawler, out: K.AttractorBatch, tol: Tol
     lo, hi = float(out.alpha[j]), float(out.beta[j])
     v_tol = tol.residual * float(sampled.velocity_scale[j])
     v = 0.5 * (lo + hi)
-    for _ in range(64):
+    used = 0
+    for _ in range(max(int(tol.max_periods - out.periods[j]) - 1, 1)):  # the search's bound holds for it too
         p = poincare_pairs(one, np.zeros(1, dtype=np.int64), np.array([v]))
+        used += 1
         d = float(p.derivative[0])
         step = (p.v_end[0] - v) / (1.0 - d) if d < 1.0 else 0.0
         nxt = min(max(v + step, lo), hi)
@@ -509,7 +511,9 @@ def _contracted(j: int, sampled: SampledCrawler, out: K.AttractorBatch, tol: Tol
         v = nxt
     else:
         p = poincare_pairs(one, np.zeros(1, dtype=np.int64), np.array([v]))
+        used += 1
         d = float(p.derivative[0])
+    out.periods[j] += used
     out.alpha[j] = out.beta[j] = v
     out.dx_alpha[j] = out.dx_beta[j] = p.displacement[0]
     out.derivative[j] = d
