@@ -218,7 +218,9 @@ class OrbitSearch(NamedTuple):
     """How ``iterate_orbits`` settles an orbit: inside the dissipation bounds ``[v_lo, v_hi]`` (m/s),
     within ``v_tol`` of the fixed point the local linear model predicts or, exactly (a contact
     stuck, ``Phi' = 0``), with ``|Phi(v) - v| <= zero_tol``; within ``max_periods``; with Newton
-    jumps when ``accelerate``."""
+    jumps when ``accelerate``, never into ``[band_lo, band_hi]`` (m/s; empty: ``band_lo > band_hi``), the
+    start velocities from which a contact's slip may reach its Stribeck table within a period: there g
+    need not be monotone, and a jump could pass over a fixed point unseen (``limit_cycle.stribeck_band``)."""
 
     v_lo: float
     v_hi: float
@@ -226,6 +228,8 @@ class OrbitSearch(NamedTuple):
     zero_tol: float
     max_periods: int
     accelerate: bool
+    band_lo: float
+    band_hi: float
 
 
 STATUS_OK = 0
@@ -1533,12 +1537,22 @@ def period_map_batch(gait, v0, tables):
 
 
 @njit(cache=True, inline="always", error_model="numpy")
-def _jump(v, vT, d, frac, gait, none):
+def _jump(v, vT, d, frac, gait, none, search):
     """A Newton jump the share ``frac`` of the way to the fixed point the contraction d predicts from
     (v, Phi(v) = vT), kept when the map still moves the same way there: (next v, frac, status);
-    a jump that would cross the fixed point is not taken (the orbit goes on to vT) and halves frac."""
+    a jump that would cross the fixed point is not taken (the orbit goes on to vT) and halves frac.
+
+    That test certifies no fixed point between v and the jump only where g is monotone: a jump stops
+    at the edge of the search's Stribeck band (and inside the bounds), and from inside it none is taken."""
     g = vT - v
     jump = v + frac * g / (1.0 - d)
+    if search.band_lo <= search.band_hi:
+        if search.band_lo <= v <= search.band_hi:
+            return vT, frac, STATUS_OK
+        jump = max(jump, search.band_hi) if v > search.band_hi else min(jump, search.band_lo)
+        jump = min(max(jump, search.v_lo), search.v_hi)
+        if jump == v:
+            return vT, frac, STATUS_OK
     vJ, _, _, st = _run(jump, _PLUS, gait, none, MODE_PLAIN)
     if (vJ - jump) * g > 0.0:
         return jump, frac, st
@@ -1596,7 +1610,7 @@ def _orbit(j, v, search, gait, out, none):
             return STATUS_OK
         nxt = vT
         if frac > 0.1 and d < 1.0 and g * g_prev > 0.0 and abs(d - d_prev) <= 0.1 * (1.0 - d):
-            nxt, frac, st = _jump(v, vT, d, frac, gait, none)
+            nxt, frac, st = _jump(v, vT, d, frac, gait, none, search)
             if st != STATUS_OK:
                 return st
         d_prev = d

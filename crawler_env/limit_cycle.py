@@ -38,6 +38,7 @@ __all__ = [
     "limit_cycles",
     "converge",
     "contraction_bound",
+    "stribeck_band",
 ]
 
 Resampler = Callable[[int, int], SampledCrawler]
@@ -487,6 +488,36 @@ def contraction_bound(sampled: SampledCrawler) -> np.ndarray:
     return np.exp(-rate)
 
 
+def stribeck_band(sampled: SampledCrawler, v_lo: float, v_hi: float) -> tuple[float, float]:
+    """Start velocities (m/s) of one gait from which some contact's slip may reach its Stribeck table within
+    a period, as ``(low, high)``; ``(inf, -inf)`` (empty) without a Stribeck part.
+
+    Beyond its table a Stribeck part is constant, so from outside the band the friction acts as a monotone
+    law for a whole period and ``g = Phi - id`` is non-increasing there (``th:Abs_weakmon``): a Newton jump
+    that keeps the map's direction cannot have passed over a fixed point. Inside, g may rise and fall
+    (``ex:strib``) and a narrow cycle could be skipped. From a start in ``[v_lo, v_hi]`` the velocity moves
+    within a period by at most ``E = T (A + C (V + E))`` (A: the largest load, dry and Stribeck force over M;
+    C: the largest viscous coefficients over M; V: the start's and the shape's largest speeds): slips
+    ``v + w_i`` then stay within ``E`` of the start's. ``(-inf, inf)`` where E has no bound (``T C >= 1``)."""
+    s = sampled
+    n = s.psi_n[0]
+    if not np.any(n > 0) or not np.any(s.psi_scale[0]):
+        return np.inf, -np.inf
+    M, T = float(s.mass[0]), float(s.period[0])
+    psi_max = np.array([np.max(np.abs(s.psi_v[0, i, : n[i]])) if n[i] > 0 else 0.0 for i in range(n.size)])
+    dry = np.maximum(s.mu_plus[0], s.mu_minus[0]) + np.abs(s.psi_scale[0]) * psi_max
+    ramps = np.maximum(s.ramp_mu_plus[0], s.ramp_mu_minus[0]).sum(axis=1)
+    A = float(np.max(np.abs(s.load[0]) + dry.sum(axis=1) + ramps)) / M
+    C = float(np.max(np.maximum(s.c_plus[0], s.c_minus[0]).sum(axis=1))) / M
+    w = s.w[0]
+    V = max(abs(v_lo), abs(v_hi)) + float(np.max(np.abs(w)))
+    if not (np.isfinite(V) and T * C < 1.0):
+        return -np.inf, np.inf
+    E = T * (A + C * V) / (1.0 - T * C)
+    edges = [(s.psi_u[0, i, 0] - w[:, i].max(), s.psi_u[0, i, n[i] - 1] - w[:, i].min()) for i in range(n.size) if n[i] > 0]
+    return float(min(e[0] for e in edges) - E), float(max(e[1] for e in edges) + E)
+
+
 def _contracted(j: int, sampled: SampledCrawler, out: K.AttractorBatch, tol: Tolerances) -> str | None:
     """Gait j's window ``[alpha, beta]`` when its map is a contraction (``contraction_bound`` < 1): the one
     fixed point lies in the window (its edges are where ``|g|`` leaves the round-off tolerance), so the
@@ -593,7 +624,8 @@ def _iterate(
     scale = float(sampled.velocity_scale[0])
     v0 = np.ascontiguousarray(v0, dtype=float)
     lo, hi = (float(np.nan_to_num(x[0], nan=sign * np.inf)) for x, sign in zip(sampled.dissipation_bounds(False), (-1, 1)))
-    search = K.OrbitSearch(lo, hi, float(v_tol), K.ROUNDOFF * scale, int(max_periods), bool(accelerate))
+    band = stribeck_band(sampled, lo, hi) if accelerate else (np.inf, -np.inf)
+    search = K.OrbitSearch(lo, hi, float(v_tol), K.ROUNDOFF * scale, int(max_periods), bool(accelerate), *band)
     orbits = tiers.call(K.iterate_orbits, v0, search, sampled.gait(0))
     if orbits.status != K.STATUS_OK:
         raise SolverError("event bound exceeded in a step: the sampled data are not finite")
@@ -647,8 +679,10 @@ def _non_monotone(one: SampledCrawler, lo: float, hi: float, scale: float, tol: 
     rep = _iterate(one, starts, v_tol, tol.max_periods, accelerate=True) if inner.size else ends
     cycles_v: list[float] = []
     cycles_bar: list[float] = []
-    label = np.empty(starts.size, dtype=int)
+    label = np.full(starts.size, -1)  # -1: the orbit did not settle within max_periods (no cycle found from it)
     for j in np.argsort(rep.limit):
+        if not rep.converged[j]:
+            continue
         if cycles_v and abs(rep.limit[j] - cycles_v[-1]) <= max(1e-7 * scale, 1e3 * v_tol):
             label[j] = len(cycles_v) - 1
             continue
@@ -662,8 +696,9 @@ def _non_monotone(one: SampledCrawler, lo: float, hi: float, scale: float, tol: 
         stab = "stable" if below and above else ("semistable" if below or above else "unstable")
         cycles.append(Cycle(v, vb, stab))
     rest = _iterate(one, np.array([0.0]), v_tol, tol.max_periods, accelerate=True)
-    unique = len(cycles) == 1 and beta - alpha <= tol.width * scale
     ok = bool(rep.all_converged and rest.converged[0])
+    unique = ok and len(cycles) == 1 and beta - alpha <= tol.width * scale
+    unsettled = int(np.sum(~rep.converged)) + int(not rest.converged[0])
     basins = tuple((float(s), int(lab)) for s, lab in sorted(zip(starts, label)))
     res = poincare_pairs(one, np.zeros(1, dtype=np.int64), np.array([alpha]))
     return LimitCycle(
@@ -671,7 +706,7 @@ def _non_monotone(one: SampledCrawler, lo: float, hi: float, scale: float, tol: 
         beta=beta,
         unique=unique,
         average_velocity=float(rest.average_velocity[0]),
-        velocity_range=(min(cycles_bar), max(cycles_bar)),
+        velocity_range=(min(cycles_bar), max(cycles_bar)) if ok else (np.nan, np.nan),
         cycles=tuple(cycles),
         derivative=float(res.derivative[0]),
         bounds=(lo, hi),
@@ -680,6 +715,7 @@ def _non_monotone(one: SampledCrawler, lo: float, hi: float, scale: float, tol: 
         n_steps=one.n_steps,
         monotone=False,
         converged=ok,
-        message=f"iterated from the bounds and {inner.size} probes; {len(cycles)} cycle(s)",
+        message=f"iterated from the bounds and {inner.size} probes; {len(cycles)} cycle(s)"
+        + (f"; {unsettled} orbit(s) did not settle within max_periods" if unsettled else ""),
         basins=basins,
     )

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import assume, given
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 import crawler_env as ce
@@ -236,3 +236,38 @@ def test_smooth_gaits_never_pull_and_stay_within_bernsteins_bound_off_peak_point
         assert np.all((grip >= grip_min - slack) & (grip <= 1 + slack))
     sampled = space.sample(action, None, 300)  # the batch path: the same grips at its times, never negative
     assert np.all(sampled.mu_plus >= 0.0) and np.all(sampled.mu_minus >= 0.0)
+
+
+@st.composite
+def stribeck_crawlers(draw):
+    """Two or three masses, at least one with a Stribeck law, over decades of friction, viscosity and period
+    (the weakly dissipative corners where accelerated orbits are tempted to jump)."""
+    n = draw(st.integers(2, 3))
+    period = 10 ** draw(st.floats(-1.5, 0.0, **finite))
+    mu_scale, c_scale = 10 ** draw(st.floats(-3.0, 0.0, **finite)), 10 ** draw(st.floats(-4.0, -1.0, **finite))
+    laws = []
+    for i in range(n):
+        mu = mu_scale * draw(st.floats(0.2, 1.0, **finite))
+        c = c_scale * draw(st.floats(0.2, 1.0, **finite))
+        if i == 0 or draw(st.booleans()):
+            laws.append(ce.stribeck(mu, mu * draw(st.floats(0.2, 0.9, **finite)), 10 ** draw(st.floats(-3, -1, **finite)), c=c))
+        else:
+            laws.append(ce.anisotropic_viscous(c, c * draw(st.floats(0.2, 1.0, **finite))))
+    links = [draw(link_schedules(period)) for _ in range(n - 1)]
+    masses = tuple(draw(st.floats(0.05, 1.0, **finite)) for _ in range(n))
+    return ce.DiscreteCrawler(masses=masses, friction=laws, period=period, links=links)
+
+
+@settings(max_examples=8)
+@given(crawler=stribeck_crawlers())
+def test_a_converged_stribeck_attractor_ends_where_the_true_orbits_from_the_bounds_end(crawler):
+    """alpha and beta are the limits of the plain orbits from the dissipation bounds (Phi is non-decreasing, so
+    those orbits are monotone and stop at the first cycle they meet): a search that reports convergence must not
+    have passed over a cycle on the way (it did, by a Newton jump, before jumps stopped at the Stribeck band)."""
+    lc = ce.limit_cycle(crawler)
+    assume(lc.converged)
+    scale = _scale(crawler)
+    rep = ce.converge(crawler, list(lc.bounds), lc, tol=ce.Tolerances(max_periods=3000))
+    ends = np.array([lc.alpha, lc.beta])
+    for j in np.flatnonzero(rep.converged):
+        assert rep.limit[j] == pytest.approx(ends[j], abs=1e-6 * scale)

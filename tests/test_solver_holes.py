@@ -155,7 +155,10 @@ def test_stribeck_poincare_derivative_matches_finite_differences():
             assert r.derivative[1] == pytest.approx((r.v_end[2] - r.v_end[0]) / 2e-7, rel=1e-6)
 
 
-def test_slowly_contracting_stribeck_gait_converges_at_the_defaults():
+def test_slowly_contracting_stribeck_gait_inside_its_band_says_so_or_converges_with_the_budget():
+    """Phi' = 0.991 at a cycle whose slips cross the Stribeck table: no Newton jump is safe there (g need not be
+    monotone), so the true orbits need ~2600 periods. At the default 400 the search says it did not settle
+    (it used to jump and report an uncertified cycle); with the budget it converges to the plain map's cycle."""
     c = ce.DiscreteCrawler(
         masses=(1.0, 1.0),
         friction=[ce.stribeck(0.15, 0.05, 0.2), ce.viscous(0.01)],
@@ -163,10 +166,32 @@ def test_slowly_contracting_stribeck_gait_converges_at_the_defaults():
         links=[ce.Fourier(0.5, 0.3, sin=(0.2,))],
     )
     lc = ce.limit_cycle(c)
+    assert not lc.converged and not lc.unique and "did not settle" in lc.message
+    lc = ce.limit_cycle(c, tol=ce.Tolerances(max_periods=8000))
     assert lc.converged and lc.unique and len(lc.cycles) == 1
     # the cycle is a fixed point: iterating the plain map from it stays there
     rep = ce.converge(c, [lc.alpha], lc, tol=ce.Tolerances(max_periods=20))
     assert rep.converged[0] and rep.limit[0] == pytest.approx(lc.alpha, abs=1e-9)
+
+
+def test_a_jump_never_passes_over_a_semistable_stribeck_cycle():
+    """Found by fuzzing: a Newton jump from the upper bound passed over a cycle the plain orbit reaches in 645
+    periods (a semistable one: g <= 0 on both sides, so the landing point's g kept its sign), and the search
+    reported [alpha, beta] = [-0.247, -0.205] as converged. Jumps now stop at the edge of the Stribeck band."""
+    from crawler_env.schedules import PiecewiseLinear
+
+    T = 0.20241376796752128
+    link = PiecewiseLinear(T, (0.052980045857669494, 0.152423681734363), (0.1248674565453524, 0.04951358681967301))
+    mu = 0.0023228291911678556
+    laws = [
+        ce.stribeck(mu, 0.5 * mu, 0.005023913843878175 / 4, c=0.00021420844528078324),
+        ce.anisotropic_viscous(0.0015672643592546292, 0.0004701793077763887),
+    ]
+    crawler = ce.DiscreteCrawler(masses=(0.6132939671990698, 0.29709257535036204), friction=laws, period=T, links=[link])
+    lc = ce.limit_cycle(crawler)
+    rep = ce.converge(crawler, [lc.bounds[1]], lc, tol=ce.Tolerances(max_periods=2000))
+    assert rep.converged[0] and rep.limit[0] > 0.2  # the true orbit from above stops at 0.2388
+    assert lc.beta == pytest.approx(rep.limit[0], abs=1e-9)
 
 
 # -- mirror symmetry with a slope and a load ------------------------------------------------------------------------
