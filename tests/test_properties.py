@@ -78,9 +78,24 @@ def _scale(c: ce.DiscreteCrawler) -> float:
     return float(c.sample().velocity_scale[0])
 
 
+BIG_BUDGET = ce.Tolerances(max_periods=20_000)
+"""A Stribeck cycle inside its band is reached by the true orbits only (no Newton jump is safe there): a slowly
+contracting one may need more than the default 400 periods, and then says so; the properties hold once solved."""
+
+
+def _solved(crawler: ce.DiscreteCrawler, **kwargs) -> ce.LimitCycle:
+    """``limit_cycle``, again with ``BIG_BUDGET`` where a non-monotone search did not settle at the defaults (it
+    must then say so); a monotone search must finish at the defaults."""
+    lc = ce.limit_cycle(crawler, **kwargs)
+    if lc.converged or lc.monotone:
+        return lc
+    assert "did not settle" in lc.message
+    return ce.limit_cycle(crawler, tol=BIG_BUDGET, **kwargs)
+
+
 @given(crawlers())
 def test_mirror_antisymmetry(crawler):
-    fwd, back = ce.limit_cycle(crawler), ce.limit_cycle(crawler.mirrored())
+    fwd, back = _solved(crawler), _solved(crawler.mirrored())
     assert fwd.converged and back.converged
     tol = 1e-7 * _scale(crawler)
     lo, hi = fwd.velocity_range
@@ -91,7 +106,7 @@ def test_mirror_antisymmetry(crawler):
 @given(crawlers(slope=False))
 def test_every_cycle_is_slower_than_the_fastest_foot(crawler):
     # DESIGN.md section 7: on flat ground every motion ends between min(-w) and max(-w)
-    lc = ce.limit_cycle(crawler)
+    lc = _solved(crawler)
     bound = float(np.abs(crawler.sample().w).max())
     assert lc.converged
     assert -bound - 1e-12 <= lc.velocity_range[0] <= lc.velocity_range[1] <= bound + 1e-12
@@ -99,7 +114,7 @@ def test_every_cycle_is_slower_than_the_fastest_foot(crawler):
 
 @given(crawlers())
 def test_verdicts_and_velocities_hold_when_the_steps_double(crawler):
-    coarse, fine = ce.limit_cycle(crawler, n_steps=256), ce.limit_cycle(crawler, n_steps=512)
+    coarse, fine = _solved(crawler, n_steps=256), _solved(crawler, n_steps=512)
     scale = _scale(crawler)
     assert coarse.converged and fine.converged
     assert coarse.unique == fine.unique
@@ -255,7 +270,10 @@ def stribeck_crawlers(draw):
             laws.append(ce.anisotropic_viscous(c, c * draw(st.floats(0.2, 1.0, **finite))))
     links = [draw(link_schedules(period)) for _ in range(n - 1)]
     masses = tuple(draw(st.floats(0.05, 1.0, **finite)) for _ in range(n))
-    return ce.DiscreteCrawler(masses=masses, friction=laws, period=period, links=links)
+    try:
+        return ce.DiscreteCrawler(masses=masses, friction=laws, period=period, links=links)
+    except ValueError:  # a link that reaches zero length
+        assume(False)
 
 
 @settings(max_examples=8)
