@@ -1846,8 +1846,10 @@ def _bound(sign, hs, M, W, B, mu, c, rmu, ps, psi):
         for i in range(P):
             bk -= mu[k, i]
             ck += c[k, i]
-            sf += ps[k, i] * far[i]
-            sn += ps[k, i] * near[i]
+        if psi is not None:  # a batch without Stribeck tables neither reads its scales nor adds their zeros
+            for i in range(P):
+                sf += ps[k, i] * far[i]
+                sn += ps[k, i] * near[i]
         for q in range(rmu.shape[1]):
             bk -= rmu[k, q]
         base[k] = bk
@@ -1865,12 +1867,13 @@ def _bound(sign, hs, M, W, B, mu, c, rmu, ps, psi):
     r = 0.0 if use_near else reach
     if A - C * r >= 0.0:
         r = r + (A - C * r) / (C if C > 0.0 else 1.0) + 0.5 * W
-    psi = near if use_near else far
+    sup = near if use_near else far
     ell = 0.0
     for k in range(N):
         e = base[k] - c_k[k] * r
-        for i in range(P):
-            e += ps[k, i] * psi[i]
+        if psi is not None:
+            for i in range(P):
+                e += ps[k, i] * sup[i]
         ell += hs[k] * abs(e)
     ell /= M
     return W + r + ell, A_far
