@@ -70,7 +70,7 @@ def _open_loop_panel(ax, fig, sampled, chk) -> None:
     ax.axhspan(chk.alpha, chk.beta, color="k", alpha=0.15, label=f"[alpha, beta] = [{chk.alpha:.4g}, {chk.beta:.4g}] m/s")
     ax.axhline(chk.alpha, color="k", lw=0.8)
     ax.axhline(chk.beta, color="k", lw=0.8)
-    verdict = chk.verdict if len(chk.verdict) < 40 else chk.verdict.split(":")[0]
+    verdict = chk.verdict.split(":")[0]  # the verdict's words, without the details after them
     ax.set(title=f"{chk.v0.size} initial states: {verdict}", xlabel="period", ylabel="v at period start (m/s)")
     fig.colorbar(cm.ScalarMappable(norm=norm, cmap="viridis"), ax=ax, label="initial velocity v0 (m/s)")
     _below(ax, 1)

@@ -422,7 +422,7 @@ def _monotone(
     width_tol = tol.width * scale
     refined: dict[int, str] = {}
     searched = out.beta != out.alpha
-    if sampled.viscous and np.count_nonzero(searched):  # a window the probes could not close: a weak contraction?
+    if np.count_nonzero(searched) and sampled.viscous:  # a window the probes could not close: a weak contraction?
         for j in np.flatnonzero(searched & (st == K.STATUS_OK) & np.isfinite(out.alpha)):
             why = _contracted(j, sampled, out, tol)
             if why is not None:
@@ -529,21 +529,19 @@ def _contracted(j: int, sampled: SampledCrawler, out: K.AttractorBatch, tol: Tol
         return None
     lo, hi = float(out.alpha[j]), float(out.beta[j])
     v_tol = tol.residual * float(sampled.velocity_scale[j])
+    budget = max(int(tol.max_periods - out.periods[j]), 1)  # the search's bound holds for it too
+    at = np.zeros(1, dtype=np.int64)
     v = 0.5 * (lo + hi)
-    used = 0
-    for _ in range(max(int(tol.max_periods - out.periods[j]) - 1, 1)):  # the search's bound holds for it too
-        p = poincare_pairs(one, np.zeros(1, dtype=np.int64), np.array([v]))
-        used += 1
+    p, used = poincare_pairs(one, at, np.array([v])), 1
+    while used < budget:
         d = float(p.derivative[0])
         step = (p.v_end[0] - v) / (1.0 - d) if d < 1.0 else 0.0
         nxt = min(max(v + step, lo), hi)
         if abs(nxt - v) <= v_tol:
             break
         v = nxt
-    else:
-        p = poincare_pairs(one, np.zeros(1, dtype=np.int64), np.array([v]))
-        used += 1
-        d = float(p.derivative[0])
+        p, used = poincare_pairs(one, at, np.array([v])), used + 1
+    d = float(p.derivative[0])
     out.periods[j] += used
     out.alpha[j] = out.beta[j] = v
     out.dx_alpha[j] = out.dx_beta[j] = p.displacement[0]

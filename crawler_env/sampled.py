@@ -363,13 +363,12 @@ def _layout(shapes: tuple[tuple[str, tuple[int, ...]], ...]) -> tuple[int, tuple
     return start, tuple(layout)
 
 
-def _unchecked(arrays: dict[str, np.ndarray], paths: dict[str, bool | None] | None = None) -> SampledCrawler:
-    """A ``SampledCrawler`` of arrays valid by construction, without ``_validate``; ``paths``: its
-    ``_paths`` where the builder knows them (else found from the arrays when first needed)."""
+def _unchecked(arrays: dict[str, np.ndarray], known: dict | None = None) -> SampledCrawler:
+    """A ``SampledCrawler`` of arrays valid by construction, without ``_validate``; ``known``: cached
+    properties (``_paths``, ``viscous``) the builder knows (else found from the arrays when first needed)."""
     sampled = object.__new__(SampledCrawler)
     sampled.__dict__.update(arrays)  # what the frozen dataclass's __init__ stores, without its checks
-    if paths is not None:
-        sampled.__dict__["_paths"] = paths
+    sampled.__dict__.update(known or {})
     return sampled
 
 
@@ -409,7 +408,7 @@ def dry_point_batch(
         psi_scale=ones, psi_u=psi_u, psi_v=psi_v, psi_n=np.zeros((G, P), dtype=np.int64), ramp_wa=empty,
         ramp_wb=empty, ramp_mu_plus=empty, ramp_mu_minus=empty, z=z, h=h, kink=kink,
     )  # fmt: skip
-    return _unchecked(arrays, dict(_DRY_POINTS))
+    return _unchecked(arrays, {"_paths": dict(_DRY_POINTS), "viscous": False})
 
 
 def _ramp_arrays(ramp_z, ramp_mu, h: np.ndarray, ramp_w=None) -> tuple[np.ndarray, ...]:
