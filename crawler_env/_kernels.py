@@ -1393,6 +1393,29 @@ def _step(v, k, kp, table, P, R, c, S, max_events, general):
             v = table[k, _ramp_u(P, ev - P)]
         d *= e
         z2 = -1
+        j = _arriving_too(v, s, k, table, P, ev, vtol) if ev < P else -1
+        if j >= 0:
+            # two breakpoints reach v at once (mirror-image shapes): decided as a pair, as a crossing of a stuck
+            # one is; alone, each would see the other slip on the side its round-off gives
+            dj = 1 if table[k, _CW * j + _SIG] > sig else -1  # j's side if v follows ev's breakpoint
+            if _holds(v, s, k, table, P, R, ev, j, dj, S, general):
+                stuck, z1, z2, s2 = ev, -1, j, dj
+                d = 0.0
+                continue
+            if _holds(v, s, k, table, P, R, j, ev, -dj, S, general):
+                stuck, z1, z2, s2 = j, -1, ev, -dj
+                d = 0.0
+                continue
+            z1, z2 = ev, j
+            sb = table[k, _CW * j + _SIG]
+            s1, s2 = 1, 1
+            for sa_side, sb_side in ((1, 1), (-1, -1), (1, -1), (-1, 1)):
+                A, _, b = _G(v, s, k, table, P, R, z1, sa_side, z2, sb_side, S, np.nan, general)
+                gg = A - b * v
+                if (gg + sig) * sa_side > 0.0 and (gg + sb) * sb_side > 0.0:
+                    s1, s2 = sa_side, sb_side
+                    break
+            continue
         s1, after = _arrive(v, s, k, table, P, R, ev, S, general)
         if s1 == 0:
             stuck, z1 = ev, -1
@@ -1402,6 +1425,16 @@ def _step(v, k, kp, table, P, R, c, S, max_events, general):
         if rel != 0.0 and after != 0.0:
             d *= after / rel  # saltation ratio: slip rates after and before the crossing
     return v, x, d, STATUS_EVENTS
+
+
+@njit(cache=True, inline="always")
+def _arriving_too(v, s, k, table, P, q, vtol):
+    """Another point breakpoint at zero slip (within round-off) where breakpoint q arrives at time s, or -1."""
+    for i in range(P):
+        o = _CW * i
+        if i != q and table[k, o + _BP] != 0.0 and abs(v + table[k, o + _W0] + table[k, o + _SIG] * s) <= vtol:
+            return i
+    return -1
 
 
 @njit(cache=True, error_model="numpy")

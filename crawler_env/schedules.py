@@ -155,6 +155,11 @@ class PiecewiseLinear(Schedule):
             raise ValueError("times and values must be non-empty and of equal length")
         if np.any(np.diff(times) <= 0) or times[0] < 0 or times[-1] >= self.period:
             raise ValueError("times must increase strictly inside [0, period)")
+        with np.errstate(over="ignore"):
+            slopes = np.diff(np.append(values, values[0])) / np.diff(np.append(times, times[0] + self.period))
+        if not np.all(np.isfinite(slopes)):
+            j = int(np.argmin(np.isfinite(slopes)))
+            raise ValueError(f"times[{j}] and the next knot are too close for their values: the slope between them overflows")
         object.__setattr__(self, "times", tuple(times.tolist()))
         object.__setattr__(self, "values", tuple(values.tolist()))
 

@@ -4,6 +4,8 @@ import dataclasses
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import crawler_env as ce
 from crawler_env import examples as ex
@@ -61,6 +63,36 @@ def test_envs_take_actions_with_rigid_links(env_id):
         a[RNG.integers(0, a.size, 2)] = RNG.uniform(-1, 1, 2)
         _, reward, *_ = env.step(a.astype(env.action_space.dtype))
         assert np.isfinite(reward) and reward > -1.0  # a valid gait: not the failure reward
+
+
+# -- two breakpoints reaching v at once are decided as a pair --------------------------------------------------------
+
+
+@settings(max_examples=12)
+@given(
+    mu=st.floats(0.1, 5.0),
+    anisotropy=st.floats(0.2, 5.0),
+    c=st.sampled_from([0.0, 0.3]),
+    mass=st.floats(0.05, 1.0),
+    coefficients=st.lists(st.floats(-1.0, 1.0), min_size=3, max_size=3),
+    n_steps=st.sampled_from([64, 256, 1000]),
+)
+def test_mirror_image_contacts_crossing_together_leave_the_barycentre_at_rest(mu, anisotropy, c, mass, coefficients, n_steps):
+    # equal masses, the second's law the mirror image of the first's: at v = 0 the slips are opposite and the
+    # forces cancel, so v = 0 is the motion (unique: monotone friction). Each zero of the shape's rate brings both
+    # breakpoints to v = 0 at the same instant; taken one at a time, the first stuck against the other's
+    # pre-crossing force and v left 0 by O(h) (a 0.8 %-of-scale average at 256 steps; found against the
+    # implicit-Euler reference of tests/test_reference.py)
+    law = ce.FrictionLaw(mu, mu * anisotropy, c, 2 * c)
+    a, b, d = (0.02 * x for x in coefficients)
+    second = ce.Fourier(1.0, 0.05, cos=(a, 0.3 * b), sin=(d + 0.01,))
+    crawler = ce.DiscreteCrawler(masses=(mass, mass), friction=[law, law.mirrored()], period=1.0, positions=[0.01, second])
+    scale = float(crawler.sample(n_steps).velocity_scale[0])
+    rest = ce.poincare(crawler, 0.0, n_steps=n_steps)
+    assert abs(rest.v_end[0]) <= 1e-12 * scale and abs(rest.displacement[0]) <= 1e-12 * scale
+    lc = ce.limit_cycle(crawler, n_steps=n_steps)
+    assert lc.converged and lc.alpha <= 0.0 <= lc.beta
+    assert abs(lc.velocity_range[0]) <= 1e-12 * scale or not lc.unique
 
 
 # -- sticking exactly at the friction limit: verdicts independent of n_steps and of the last bit -------------------

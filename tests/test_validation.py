@@ -125,6 +125,9 @@ def _sampled():
         (lambda: make(links=[ce.Fourier(T, 0.01, cos=(0.0100000001,))]), ValueError, "stay positive"),
         (lambda: make(links=[ce.PiecewiseLinear(T, (0.0, 0.123457), (1.0, -1e-9))]), ValueError, "stay positive"),
         (lambda: ce.dry(ce.Fourier(T, 0.5, cos=(0.5000001,))), ValueError, "non-negative"),
+        # knots so close that the slope overflows: evaluated between them the schedule was inf
+        (lambda: ce.PiecewiseLinear(1.0, (0.0, 1e-320, 0.5), (0.03, 0.04, 0.03)), ValueError, "overflows"),
+        (lambda: ce.PiecewiseLinear(1.0, (0.0, 0.5, 1.0 - 1e-16), (0.03, 1e300, -1e300)), ValueError, "overflows"),
     ],
 )
 def test_bad_input_is_refused_at_construction(build, error, match):
