@@ -2,8 +2,8 @@
 
 Written apart from ``crawler_env._kernels`` and sharing none of its code or its sampled tables:
 it reads a crawler only through its public description (schedules evaluated at any time,
-``relative_rates``, the friction laws' coefficient schedules and Stribeck tables, ``total_load``)
-and steps ``M (v_{k+1} - v_k) / h_k - B(t_{k+1}) + sum_i g_i(t_{k+1}, v_{k+1} + w_i) ∋ 0`` with
+``relative_positions`` or ``node_positions``, the friction laws' coefficient schedules and Stribeck
+tables, ``total_load``) and steps ``M (v_{k+1} - v_k) / h_k - B(t_{k+1}) + sum_i g_i(t_{k+1}, v_{k+1} + w_i) ∋ 0`` with
 ``g_i = -F_i`` (set-valued at zero slip). For a step ``h`` with ``M / h`` above every Stribeck slope the
 left side is strictly increasing in ``v_{k+1}``, and bisection on its lower and upper selections finds
 the unique solution, sticking exactly where the friction can hold (the bisection closes onto the
@@ -21,17 +21,26 @@ import crawler_env as ce
 
 
 @njit(cache=False)
-def _resistance(x, w, mu_p, mu_m, c_p, c_m, s, tu, tv, tn, upper):
-    """``sum_i g_i(x + w_i)``, at zero slip the upper (or lower) end of the dry interval."""
+def _resistance(x, wa, wb, mu_p, mu_m, c_p, c_m, s, tu, tv, tn, upper):
+    """``sum_i g_i(x)`` over contacts whose slip runs linearly from ``x + wa_i`` to ``x + wb_i`` along them
+    (a point: ``wa = wb``; a body cell: its two edges): the dry force is each sign's share of the contact
+    times its coefficient, set-valued only where the whole contact is at zero slip (then the upper or lower
+    end); the viscous and Stribeck parts act at the contact's middle."""
     total = 0.0
-    for i in range(w.size):
-        u = x + w[i]
-        if u > 0.0:
-            g = mu_p[i] + c_p[i] * u
-        elif u < 0.0:
-            g = -mu_m[i] + c_m[i] * u
-        else:
+    for i in range(wa.size):
+        ua, ub = x + wa[i], x + wb[i]
+        lo, hi = min(ua, ub), max(ua, ub)
+        if lo > 0.0:
+            g = mu_p[i]
+        elif hi < 0.0:
+            g = -mu_m[i]
+        elif lo == hi:
             g = mu_p[i] if upper else -mu_m[i]
+        else:
+            forward = hi / (hi - lo)
+            g = mu_p[i] * forward - mu_m[i] * (1.0 - forward)
+        u = 0.5 * (ua + ub)
+        g += c_p[i] * u if u > 0.0 else c_m[i] * u
         if tn[i] > 0:
             g -= s[i] * np.interp(u, tu[i, : tn[i]], tv[i, : tn[i]])
         total += g
@@ -39,12 +48,13 @@ def _resistance(x, w, mu_p, mu_m, c_p, c_m, s, tu, tv, tn, upper):
 
 
 @njit(cache=False)
-def _periods(v0, periods, h, mass, load, w, mu_p, mu_m, c_p, c_m, s, tu, tv, tn):
+def _periods(v0, periods, h, mass, load, wa, wb, mu_p, mu_m, c_p, c_m, s, tu, tv, tn):
     """``periods`` implicit-Euler periods from each ``v0``: velocities at each period's end and the
     barycentre's displacement over the last period (trapezoids of the step-end velocities), and the
     largest acceleration met, m/s^2."""
     out = np.empty((v0.size, periods))
     disp = np.empty(v0.size)
+    trace = np.empty(h.size)
     accel = 0.0
     for r in range(v0.size):
         v = v0[r]
@@ -52,8 +62,8 @@ def _periods(v0, periods, h, mass, load, w, mu_p, mu_m, c_p, c_m, s, tu, tv, tn)
             dx = 0.0
             for k in range(h.size):
                 a = mass / h[k]
-                args = (w[k], mu_p[k], mu_m[k], c_p[k], c_m[k], s[k], tu, tv, tn)
-                reach = abs(v) + np.max(np.abs(w[k]))
+                args = (wa[k], wb[k], mu_p[k], mu_m[k], c_p[k], c_m[k], s[k], tu, tv, tn)
+                reach = abs(v) + max(np.max(np.abs(wa[k])), np.max(np.abs(wb[k])))
                 force = abs(load[k]) + np.sum(mu_p[k] + mu_m[k]) + np.sum(c_p[k] + c_m[k]) * reach
                 d = force / a + 1e-12 * (1.0 + reach)
                 lo, hi = v - d, v + d
@@ -81,9 +91,11 @@ def _periods(v0, periods, h, mass, load, w, mu_p, mu_m, c_p, c_m, s, tu, tv, tn)
                 dx += 0.5 * h[k] * (v + x)
                 accel = max(accel, abs(x - v) / h[k])
                 v = x
+                if r == 0:
+                    trace[k] = v
             out[r, p] = v
             disp[r] = dx
-    return out, disp, accel
+    return out, disp, accel, trace
 
 
 def _tables(laws) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -106,85 +118,97 @@ class Reference:
         period: T, s.
         mass: M, kg.
         h: step lengths, s, shape (K,).
-        w: mean rates of the contacts relative to the barycentre over each step, m/s, shape (K, n).
+        wa, wb: mean rates of each contact's two ends relative to the barycentre over each step (equal for
+            a point contact), m/s, shape (K, n) each.
         coef: ``mu_plus, mu_minus, c_plus, c_minus, psi_scale`` at each step's end, each shape (K, n).
         load: ``B(t)`` at each step's end, N, shape (K,).
         tables: Stribeck knots, values (n, L) and their counts (n,) (0: no table).
     """
 
-    def __init__(self, period, mass, t, z, coef, load, tables) -> None:
+    def __init__(self, period, mass, t, za, zb, coef, load, tables) -> None:
         if (t.size - 1) % 2:
             raise ValueError("the reference takes an even number of steps (its error estimate merges pairs)")
         self.period, self.mass = float(period), float(mass)
         self.h = np.diff(t)
-        self.w = np.ascontiguousarray(np.diff(z, axis=0) / self.h[:, None])
+        self.wa = np.ascontiguousarray(np.diff(za, axis=0) / self.h[:, None])
+        self.wb = np.ascontiguousarray(np.diff(zb, axis=0) / self.h[:, None])
         self.coef = [np.ascontiguousarray(c, dtype=float) for c in coef]
         self.load = np.ascontiguousarray(load, dtype=float)
         self.tables = tables
-        tu, tv, tn = tables
-        steep = sum(np.max(np.abs(np.diff(tv[i, : tn[i]]) / np.diff(tu[i, : tn[i]]))) for i in range(tn.size) if tn[i])
-        if steep * float(np.max(np.abs(self.coef[4]))) * self.h.max() >= 0.5 * self.mass:
+        if self.steepness * self.h.max() >= 0.5 * self.mass:
             raise ValueError("steps too coarse for the Stribeck slopes: the implicit step would not be monotone")
 
+    @property
+    def steepness(self) -> float:
+        """The largest total slope of the Stribeck parts, N s/m (the implicit step needs ``M / h`` above it)."""
+        tu, tv, tn = self.tables
+        steep = sum(np.max(np.abs(np.diff(tv[i, : tn[i]]) / np.diff(tu[i, : tn[i]]))) for i in range(tn.size) if tn[i])
+        return float(steep * np.max(np.abs(self.coef[4])))
+
+    @staticmethod
+    def steps_for(crawler: ce.DiscreteCrawler, steps: int = 2000) -> int:
+        """``steps``, or more (even) where the Stribeck slopes need shorter steps for a monotone implicit step."""
+        steep = sum(
+            float(np.max(np.abs(np.diff(f.psi.values) / np.diff(f.psi.u)))) for f in crawler.friction if f.psi is not None
+        )
+        scale = max(float(np.max(np.abs(f.psi_scale(np.linspace(0, crawler.period, 257))))) for f in crawler.friction)
+        need = int(np.ceil(4.0 * steep * scale * crawler.period / crawler.total_mass))
+        return max(steps, need + need % 2)
+
     @classmethod
-    def chain(cls, crawler: ce.DiscreteCrawler, steps: int = 20000) -> Reference:
+    def chain(cls, crawler: ce.DiscreteCrawler, steps: int = 2000) -> Reference:
         """A chain of masses: positions from its schedules at the step ends, forces at the step ends."""
         t = np.linspace(0.0, crawler.period, steps + 1)
         end, laws = t[1:], crawler.friction
         coef = [np.stack([getattr(f, n)(end) * np.ones(steps) for f in laws], axis=1) for n in _COEFFICIENTS]
         z = crawler.relative_positions(t)
-        return cls(crawler.period, crawler.total_mass, t, z, coef, crawler.total_load(end) * np.ones(steps), _tables(laws))
+        return cls(crawler.period, crawler.total_mass, t, z, z, coef, crawler.total_load(end) * np.ones(steps), _tables(laws))
 
     @classmethod
-    def body(cls, body: ce.ContinuousCrawler, steps: int = 4000, per_cell: int = 8) -> Reference:
-        """A continuous body as point contacts: ``per_cell`` in each of its cells for the dry friction, one at
-        each cell's midpoint for the viscous friction (the body model's own choice, ``ContinuousCrawler.sample``).
-
-        The body's model takes the stretch, the density and the friction densities as cell averages
-        (their values at cell midpoints), so within a cell positions are linear in ``xi`` and so is
-        the slip; ``per_cell`` points at the midpoints of equal sub-cells, each with its share of the
-        cell's dry friction, integrate it by the midpoint rule: exact where the slip keeps its sign
-        over the cell; where it changes sign inside, the force is off by up to one point's dry force,
-        an error in velocity that falls as ``1 / per_cell`` (a few hundred points in all keep it within
-        the method's own; 4 a cell on 3 cells was 40 % off). Only the total mass enters the inclusion.
-        """
+    def body(cls, body: ce.ContinuousCrawler, steps: int = 2000) -> Reference:
+        """A continuous body as its model defines it (``ContinuousCrawler.sample``): cells whose stretch,
+        density and friction densities are their values at the cell midpoints, so that each cell's slip is
+        linear along it; each cell's dry force is its forward share of ``mu_plus dxi`` less its backward share
+        of ``mu_minus dxi`` (written here as that fraction, where the kernels track ramps and their ends), its
+        viscous force acts at its midpoint. Only the total mass enters the inclusion."""
         C = body.cells
         edges = np.linspace(body.body[0], body.body[1], C + 1)
         dxi = np.diff(edges)
         mid = 0.5 * (edges[1:] + edges[:-1])
         t = np.linspace(0.0, body.period, steps + 1)
         end = t[1:]
-        frac = np.append((np.arange(per_cell) + 0.5) / per_cell, 0.5)  # the dry points, then the viscous one
         nodes = body.node_positions(t)  # (K + 1, C + 1)
-        z = (nodes[:, :-1, None] * (1 - frac) + nodes[:, 1:, None] * frac).reshape(steps + 1, C * (per_cell + 1))
 
         def field(f):
             if not callable(f):
                 return np.full((steps, C), float(f))
             return np.broadcast_to(np.asarray(f(end[:, None], mid[None, :]), float), (steps, C))
 
-        def spread(name: str, weights: np.ndarray) -> np.ndarray:
-            return (field(getattr(body, name))[:, :, None] * dxi[None, :, None] * weights).reshape(steps, -1)
-
-        dry, wet = np.append(np.full(per_cell, 1.0 / per_cell), 0.0), np.append(np.zeros(per_cell), 1.0)
-        coef = [spread("mu_plus", dry), spread("mu_minus", dry), spread("c_plus", wet), spread("c_minus", wet)]
-        coef.append(np.ones_like(coef[0]))
-        n = C * (per_cell + 1)
-        tables = (np.zeros((n, 1)), np.zeros((n, 1)), np.zeros(n, dtype=np.int64))
-        return cls(body.period, body.total_mass, t, z, coef, body.total_load(end) * np.ones(steps), tables)
+        coef = [field(getattr(body, n)) * dxi for n in _COEFFICIENTS[:4]]
+        coef.append(np.ones((steps, C)))
+        tables = (np.zeros((C, 1)), np.zeros((C, 1)), np.zeros(C, dtype=np.int64))
+        load = body.total_load(end) * np.ones(steps)
+        return cls(body.period, body.total_mass, t, nodes[:, :-1], nodes[:, 1:], coef, load, tables)
 
     def run(self, v0, periods: int = 1) -> Run:
         """``periods`` periods from each initial velocity of ``v0`` (m/s), and again on steps twice as long
         (each pair of steps merged) for the error estimate."""
         v0 = np.atleast_1d(np.asarray(v0, dtype=float))
-        ends, disp, accel = _periods(v0, periods, self.h, self.mass, self.load, self.w, *self.coef, *self.tables)
+        data = (self.h, self.mass, self.load, self.wa, self.wb, *self.coef, *self.tables)
+        ends, disp, accel, trace = _periods(v0, periods, *data)
         h2 = self.h[0::2] + self.h[1::2]
-        w2 = (self.w[0::2] * self.h[0::2, None] + self.w[1::2] * self.h[1::2, None]) / h2[:, None]
+
+        def merged(w):
+            return np.ascontiguousarray((w[0::2] * self.h[0::2, None] + w[1::2] * self.h[1::2, None]) / h2[:, None])
+
         coef2 = [np.ascontiguousarray(c[1::2]) for c in self.coef]
-        half, disp_half, _ = _periods(v0, periods, h2, self.mass, np.ascontiguousarray(self.load[1::2]), w2, *coef2, *self.tables)
+        load2 = np.ascontiguousarray(self.load[1::2])
+        half, disp_half, _, _ = _periods(
+            v0, periods, h2, self.mass, load2, merged(self.wa), merged(self.wb), *coef2, *self.tables
+        )
         change = accel * float(self.h.max())
         spread = max(float(np.max(np.abs(ends - half))), float(np.max(np.abs(disp - disp_half))) / self.period)
-        return Run(ends, disp, change, change + spread)
+        return Run(ends, disp, change, change + spread, trace)
 
     def poincare(self, v0) -> np.ndarray:
         """``Phi(v0)``, m/s, shape (len(v0),)."""
@@ -203,12 +227,14 @@ class Run:
         error: the scale of the run's error, m/s: ``step_change`` plus the largest change of the
             results (velocities, and displacements over T) on steps twice as long, which measures the
             error a first-order method accumulates over smooth stretches.
+        trace: the first start's velocity at each step end of the last period, m/s, shape (K,).
     """
 
     v_end: np.ndarray
     displacement: np.ndarray
     step_change: float
     error: float
+    trace: np.ndarray
 
 
 _COEFFICIENTS = ("mu_plus", "mu_minus", "c_plus", "c_minus", "psi_scale")

@@ -11,7 +11,7 @@ from __future__ import annotations
 import gymnasium as gym
 import numpy as np
 import pytest
-from hypothesis import assume, given
+from hypothesis import assume, given, note
 from hypothesis import strategies as st
 from reference_solver import Reference
 
@@ -121,7 +121,7 @@ def _agrees(crawler, ref: Reference, lc: ce.LimitCycle) -> None:
 def test_poincare_map_and_cycles_agree_with_implicit_euler_on_random_chains(crawler):
     lc = ce.limit_cycle(crawler)
     assume(lc.converged)
-    _agrees(crawler, Reference.chain(crawler, 2000), lc)
+    _agrees(crawler, Reference.chain(crawler, Reference.steps_for(crawler)), lc)
 
 
 @st.composite
@@ -149,6 +149,8 @@ def bodies(draw):
     else:
         dry = dict(mu_plus=mu_plus, mu_minus=mu_minus)
     slope = draw(st.sampled_from([0.0, draw(st.floats(-0.1, 0.1, **finite))]))
+    graded, gripped = callable(density), callable(dry["mu_plus"])
+    note(f"body: {period=} {length=} {amp=} {waves=} {phase=} {depth=} {rho=} {graded=} {gripped=} {mu_plus=} {mu_minus=} {c=}")
     try:
         return ce.ContinuousCrawler(
             body=(0.0, length),
@@ -167,11 +169,12 @@ def bodies(draw):
 
 @given(bodies())
 def test_poincare_map_and_cycles_agree_with_implicit_euler_on_random_bodies(body):
-    # the kernel integrates each cell's dry friction exactly (ramps); the reference lumps it on points, 256 in
-    # all (its error falls as 1 / points: at 4 a cell, 3 cells were 40 % off)
+    # the kernels track each cell's ramp and its ends as events; the reference writes the cell's force as
+    # its forward and backward shares (a first try lumped a cell on points: its staircase cannot resolve a
+    # velocity finer than a cell's slip span over the points per cell, 10x the solver's answer on one body)
     lc = ce.limit_cycle(body)
     assume(lc.converged)
-    _agrees(body, Reference.body(body, 1000, max(4, -(-256 // body.cells))), lc)
+    _agrees(body, Reference.body(body, 2000), lc)
 
 
 def _task_and_gaits(env_id: str, seed: int, n: int = 2):
@@ -199,7 +202,7 @@ def test_every_env_rewards_what_implicit_euler_integrates_and_converges_to(env_i
         if not valid:
             continue
         body = isinstance(crawler, ce.ContinuousCrawler)
-        ref = Reference.body(crawler, 1000, max(4, -(-256 // crawler.cells))) if body else Reference.chain(crawler, 2000)
+        ref = Reference.body(crawler, 2000) if body else Reference.chain(crawler, 2000)
         lo, hi = lc.bounds
         run = ref.run([lc.alpha, lo, hi], 4)
         tol = SLACK * run.error
