@@ -1308,6 +1308,26 @@ def _step(v, k, kp, table, P, R, c, S, max_events, general):
             if ev >= P:  # a ramp end: G stays continuous, only its slope changes
                 z2, s2 = ev, (1 if -sc > 0.0 else -1)
                 continue
+            if S is None and _arriving_too(v, s, k, table, P, stuck, vtol, ev) >= 0:
+                # a third breakpoint meets the stuck one's line with ev: decided for all, as in free flight
+                c, a = _tie_motion(v, s, k, table, P, R, vtol, general)
+                tau = _tie_clearance(v, s, k, table, P, vtol, a, h)
+                z1, z2 = -1, -1
+                if c >= 0:
+                    stuck = c
+                    w0c, sc, _ = _line(k, table, P, c)
+                    x -= (w0c + sc * (s + 0.5 * tau)) * tau
+                    s += tau
+                    v = -(w0c + sc * s)
+                    continue
+                stuck = -1
+                A, beta, b = _tie_coeffs(v, s, k, table, P, R, vtol, a, general)
+                e, p1, p2, p3 = _flow_coefficients(b, tau)
+                g = A - b * v
+                x += v * tau + g * p2 + beta * p3
+                v = v + g * p1 + beta * p2
+                s += tau
+                continue
             dj = 1 if table[k, _CW * ev + _SIG] > sc else -1  # ev's side if v keeps following the stuck one
             if _holds(v, s, k, table, P, R, stuck, ev, dj, S, general):
                 z2, s2 = ev, dj
@@ -1393,7 +1413,30 @@ def _step(v, k, kp, table, P, R, c, S, max_events, general):
             v = table[k, _ramp_u(P, ev - P)]
         d *= e
         z2 = -1
-        j = _arriving_too(v, s, k, table, P, ev, vtol) if ev < P else -1
+        j = _arriving_too(v, s, k, table, P, ev, vtol, _NO_POINT) if ev < P else -1
+        if j >= 0 and S is None and _arriving_too(v, s, k, table, P, ev, vtol, j) >= 0:
+            # three or more at once (mirror-image pairs of proportional strokes): the state names two sides
+            # at most, so the motion is decided for all of them and followed until their slips leave
+            # round-off (a time of order vtol over their rates), after which their signs say their sides
+            c, a = _tie_motion(v, s, k, table, P, R, vtol, general)
+            tau = _tie_clearance(v, s, k, table, P, vtol, a, h)
+            if c >= 0:
+                stuck, z1, z2 = c, -1, -1
+                d = 0.0
+                w0c, sc, _ = _line(k, table, P, c)
+                x -= (w0c + sc * (s + 0.5 * tau)) * tau
+                s += tau
+                v = -(w0c + sc * s)
+                continue
+            A, beta, b = _tie_coeffs(v, s, k, table, P, R, vtol, a, general)
+            e, p1, p2, p3 = _flow_coefficients(b, tau)
+            g = A - b * v
+            x += v * tau + g * p2 + beta * p3
+            v = v + g * p1 + beta * p2
+            d *= e
+            s += tau
+            z1, z2 = -1, -1
+            continue
         if j >= 0:
             # two breakpoints reach v at once (mirror-image shapes): decided as a pair, as a crossing of a stuck
             # one is; alone, each would see the other slip on the side its round-off gives
@@ -1428,13 +1471,95 @@ def _step(v, k, kp, table, P, R, c, S, max_events, general):
 
 
 @njit(cache=True, inline="always")
-def _arriving_too(v, s, k, table, P, q, vtol):
-    """Another point breakpoint at zero slip (within round-off) where breakpoint q arrives at time s, or -1."""
+def _arriving_too(v, s, k, table, P, q, vtol, other):
+    """A point breakpoint besides q and other at zero slip (within round-off) at (v, s), or -1."""
     for i in range(P):
         o = _CW * i
-        if i != q and table[k, o + _BP] != 0.0 and abs(v + table[k, o + _W0] + table[k, o + _SIG] * s) <= vtol:
+        if i != q and i != other and table[k, o + _BP] != 0.0 and abs(v + table[k, o + _W0] + table[k, o + _SIG] * s) <= vtol:
             return i
     return -1
+
+
+@njit(cache=True, inline="always")
+def _side_terms(k, table, o, y, sig, side):
+    """A point contact's terms of (A, beta, b) on one side of its zero slip (y = w0 + sig s)."""
+    if side > 0:
+        return -(table[k, o + _MP] + table[k, o + _CP] * y), -table[k, o + _CP] * sig, table[k, o + _CP]
+    return table[k, o + _MM] - table[k, o + _CM] * y, -table[k, o + _CM] * sig, table[k, o + _CM]
+
+
+@njit(cache=True, error_model="numpy")
+def _tie_coeffs(v, s, k, table, P, R, vtol, a, general):
+    """(A, beta, b) of G at (v, s) with every point breakpoint at zero slip (within vtol) on the side its slip
+    leaves to under v' = a (forward where a + sig > 0), whatever its round-off says."""
+    A, beta, b = _coeffs(v, s, k, table, P, R, _NO_POINT, _NO_SIDE, _NO_POINT, _NO_SIDE, general)
+    for i in range(P):
+        o = _CW * i
+        if table[k, o + _BP] == 0.0:
+            continue
+        u = v + table[k, o + _W0] + table[k, o + _SIG] * s  # as _coeffs rounds it: the side it took
+        if abs(u) > vtol:
+            continue
+        sig = table[k, o + _SIG]
+        y = table[k, o + _W0] + sig * s
+        have = _side(u, i, _NO_POINT, _NO_SIDE, _NO_POINT, _NO_SIDE)
+        want = 1 if a + sig > 0.0 else -1
+        if have != want:
+            a1, be1, b1 = _side_terms(k, table, o, y, sig, want)
+            a0, be0, b0 = _side_terms(k, table, o, y, sig, have)
+            A += a1 - a0
+            beta += be1 - be0
+            b += b1 - b0
+    return A, beta, b
+
+
+@njit(cache=True, error_model="numpy")
+def _tie_motion(v, s, k, table, P, R, vtol, general):
+    """Three or more point breakpoints at zero slip at (v, s): the one that sticks and its acceleration -sig,
+    or (-1, a) with a the acceleration with which every one of them slips away. G(a) falls as a rises (each
+    breakpoint passed, a > -sig_i, turns its contact's force from backward to forward): the solution of
+    a in G(a) is one of the -sig_i (that contact sticks) or inside an interval between them."""
+    idx = np.empty(P, dtype=np.int64)
+    n = 0
+    for i in range(P):
+        o = _CW * i
+        if table[k, o + _BP] != 0.0 and abs(v + table[k, o + _W0] + table[k, o + _SIG] * s) <= vtol:
+            idx[n] = i
+            n += 1
+    keys = np.empty(n)
+    for m in range(n):
+        keys[m] = -table[k, _CW * idx[m] + _SIG]
+    order = np.argsort(keys)
+    g = np.empty(n + 1)
+    for r in range(n + 1):
+        lo_c = keys[order[r - 1]] if r > 0 else keys[order[0]] - 1.0
+        hi_c = keys[order[r]] if r < n else keys[order[n - 1]] + 1.0
+        A, _, b = _tie_coeffs(v, s, k, table, P, R, vtol, 0.5 * (lo_c + hi_c), general)
+        g[r] = A - b * v
+    atol = table[k, _col(P, R, _ATOL)]
+    for m in range(n):  # a breakpoint sticks where G crosses its -sig (within round-off: sticking wins)
+        c = keys[order[m]]
+        if g[m] >= c - atol and g[m + 1] <= c + atol:
+            return idx[order[m]], c
+    for r in range(n + 1):
+        if (r == 0 or g[r] > keys[order[r - 1]]) and (r == n or g[r] < keys[order[r]]):
+            return np.int64(-1), g[r]
+    return np.int64(-1), g[n]
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _tie_clearance(v, s, k, table, P, vtol, a, h):
+    """How long the slips at zero (within vtol) at (v, s) take to leave round-off under v' = a (each at its
+    rate a + sig; those that stay at zero, the stuck one, ignored), at most the rest of the step."""
+    tau = 0.0
+    for i in range(P):
+        o = _CW * i
+        if table[k, o + _BP] == 0.0 or abs(v + table[k, o + _W0] + table[k, o + _SIG] * s) > vtol:
+            continue
+        rate = abs(a + table[k, o + _SIG])
+        if rate > 0.0:
+            tau = max(tau, 4.0 * vtol / rate)
+    return min(tau, h - s)
 
 
 @njit(cache=True, error_model="numpy")

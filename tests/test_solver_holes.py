@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from reference_solver import Reference
 
 import crawler_env as ce
 from crawler_env import examples as ex
@@ -68,31 +69,44 @@ def test_envs_take_actions_with_rigid_links(env_id):
 # -- two breakpoints reaching v at once are decided as a pair --------------------------------------------------------
 
 
-@settings(max_examples=12)
+@settings(max_examples=16)
 @given(
     mu=st.floats(0.1, 5.0),
     anisotropy=st.floats(0.2, 5.0),
     c=st.sampled_from([0.0, 0.3]),
     mass=st.floats(0.05, 1.0),
     coefficients=st.lists(st.floats(-1.0, 1.0), min_size=3, max_size=3),
+    inner=st.sampled_from([None, 0.5, 0.3]),
     n_steps=st.sampled_from([64, 256, 1000]),
 )
-def test_mirror_image_contacts_crossing_together_leave_the_barycentre_at_rest(mu, anisotropy, c, mass, coefficients, n_steps):
-    # equal masses, the second's law the mirror image of the first's: at v = 0 the slips are opposite and the
-    # forces cancel, so v = 0 is the motion (unique: monotone friction). Each zero of the shape's rate brings both
-    # breakpoints to v = 0 at the same instant; taken one at a time, the first stuck against the other's
-    # pre-crossing force and v left 0 by O(h) (a 0.8 %-of-scale average at 256 steps; found against the
-    # implicit-Euler reference of tests/test_reference.py)
+def test_mirror_image_contacts_crossing_together_leave_the_barycentre_at_rest(
+    mu, anisotropy, c, mass, coefficients, inner, n_steps
+):
+    # equal masses, each pair's laws mirror images: at v = 0 the slips are opposite and the forces cancel, so v = 0
+    # is the motion (unique: monotone friction). Each zero of the shape's rate brings every breakpoint to v = 0 at
+    # the same instant (a second pair with a proportional stroke: four at once). Taken one at a time, the first
+    # stuck against the others' pre-crossing forces and v left 0 by O(h) (a 0.8 %-of-scale average at 256 steps;
+    # found against the implicit-Euler reference of tests/test_reference.py)
     law = ce.FrictionLaw(mu, mu * anisotropy, c, 2 * c)
     a, b, d = (0.02 * x for x in coefficients)
-    second = ce.Fourier(1.0, 0.05, cos=(a, 0.3 * b), sin=(d + 0.01,))
-    crawler = ce.DiscreteCrawler(masses=(mass, mass), friction=[law, law.mirrored()], period=1.0, positions=[0.01, second])
+    stroke = ce.Fourier(1.0, 0.0, cos=(a, 0.3 * b), sin=(d + 0.01,))
+    if inner is None:
+        positions, laws = [stroke, ce.Affine(stroke, -1.0)], [law, law.mirrored()]
+    else:
+        positions = [stroke, ce.Affine(stroke, inner), ce.Affine(stroke, -inner), ce.Affine(stroke, -1.0)]
+        laws = [law, law, law.mirrored(), law.mirrored()]
+    crawler = ce.DiscreteCrawler(masses=[mass] * len(laws), friction=laws, period=1.0, positions=positions)
     scale = float(crawler.sample(n_steps).velocity_scale[0])
     rest = ce.poincare(crawler, 0.0, n_steps=n_steps)
     assert abs(rest.v_end[0]) <= 1e-12 * scale and abs(rest.displacement[0]) <= 1e-12 * scale
     lc = ce.limit_cycle(crawler, n_steps=n_steps)
     assert lc.converged and lc.alpha <= 0.0 <= lc.beta
     assert abs(lc.velocity_range[0]) <= 1e-12 * scale or not lc.unique
+    # near rest the breakpoints meet a stuck one's line together: the map there against the reference
+    starts = np.array([-0.02, 0.02]) * scale
+    ref = Reference.chain(crawler, 2000).run(starts)
+    fine = ce.poincare(crawler, starts, n_steps=4096)
+    np.testing.assert_allclose(fine.v_end, ref.v_end[:, 0], rtol=0, atol=4 * ref.error + 1e-12 * scale)
 
 
 # -- sticking exactly at the friction limit: verdicts independent of n_steps and of the last bit -------------------
