@@ -1340,14 +1340,7 @@ def _step(v, k, kp, table, P, R, c, S, max_events, general):
             z1, z2 = stuck, ev
             stuck = -1
             _, sa, _ = _line(k, table, P, z1)
-            sb = table[k, _CW * z2 + _SIG]
-            s1, s2 = 1, 1
-            for sa_side, sb_side in ((1, 1), (-1, -1), (1, -1), (-1, 1)):
-                A, _, b = _G(v, s, k, table, P, R, z1, sa_side, z2, sb_side, S, np.nan, general)
-                gg = A - b * v
-                if (gg + sa) * sa_side > 0.0 and (gg + sb) * sb_side > 0.0:
-                    s1, s2 = sa_side, sb_side
-                    break
+            s1, s2 = _slip_sides(v, s, k, table, P, R, z1, sa, z2, table[k, _CW * z2 + _SIG], S, general)
             continue
         # free flight
         A, beta, b = _G(v, s, k, table, P, R, z1, s1, z2, s2, S, np.nan, general)
@@ -1450,14 +1443,7 @@ def _step(v, k, kp, table, P, R, c, S, max_events, general):
                 d = 0.0
                 continue
             z1, z2 = ev, j
-            sb = table[k, _CW * j + _SIG]
-            s1, s2 = 1, 1
-            for sa_side, sb_side in ((1, 1), (-1, -1), (1, -1), (-1, 1)):
-                A, _, b = _G(v, s, k, table, P, R, z1, sa_side, z2, sb_side, S, np.nan, general)
-                gg = A - b * v
-                if (gg + sig) * sa_side > 0.0 and (gg + sb) * sb_side > 0.0:
-                    s1, s2 = sa_side, sb_side
-                    break
+            s1, s2 = _slip_sides(v, s, k, table, P, R, z1, sig, z2, table[k, _CW * j + _SIG], S, general)
             continue
         s1, after = _arrive(v, s, k, table, P, R, ev, S, general)
         if s1 == 0:
@@ -1468,6 +1454,18 @@ def _step(v, k, kp, table, P, R, c, S, max_events, general):
         if rel != 0.0 and after != 0.0:
             d *= after / rel  # saltation ratio: slip rates after and before the crossing
     return v, x, d, STATUS_EVENTS
+
+
+@njit(cache=True, error_model="numpy")
+def _slip_sides(v, s, k, table, P, R, za, ra, zb, rb, S, general):
+    """Breakpoints za and zb, both at zero slip at (v, s), slip away: the sides whose slip rates ``G + r``
+    (r: each line's rate ``sig``) agree with the motion they give; forward for both where none does."""
+    for sa_side, sb_side in ((1, 1), (-1, -1), (1, -1), (-1, 1)):
+        A, _, b = _G(v, s, k, table, P, R, za, sa_side, zb, sb_side, S, np.nan, general)
+        gg = A - b * v
+        if (gg + ra) * sa_side > 0.0 and (gg + rb) * sb_side > 0.0:
+            return np.int64(sa_side), np.int64(sb_side)
+    return np.int64(1), np.int64(1)
 
 
 @njit(cache=True, inline="always")
