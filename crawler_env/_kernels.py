@@ -1310,23 +1310,8 @@ def _step(v, k, kp, table, P, R, c, S, max_events, general):
                 continue
             if S is None and _arriving_too(v, s, k, table, P, stuck, vtol, ev) >= 0:
                 # a third breakpoint meets the stuck one's line with ev: decided for all, as in free flight
-                c, a = _tie_motion(v, s, k, table, P, R, vtol, general)
-                tau = _tie_clearance(v, s, k, table, P, vtol, a, h)
+                stuck, v, s, x, d = _through_tie(v, s, x, d, k, table, P, R, vtol, h, general)
                 z1, z2 = -1, -1
-                if c >= 0:
-                    stuck = c
-                    w0c, sc, _ = _line(k, table, P, c)
-                    x -= (w0c + sc * (s + 0.5 * tau)) * tau
-                    s += tau
-                    v = -(w0c + sc * s)
-                    continue
-                stuck = -1
-                A, beta, b = _tie_coeffs(v, s, k, table, P, R, vtol, a, general)
-                e, p1, p2, p3 = _flow_coefficients(b, tau)
-                g = A - b * v
-                x += v * tau + g * p2 + beta * p3
-                v = v + g * p1 + beta * p2
-                s += tau
                 continue
             dj = 1 if table[k, _CW * ev + _SIG] > sc else -1  # ev's side if v keeps following the stuck one
             if _holds(v, s, k, table, P, R, stuck, ev, dj, S, general):
@@ -1408,26 +1393,9 @@ def _step(v, k, kp, table, P, R, c, S, max_events, general):
         z2 = -1
         j = _arriving_too(v, s, k, table, P, ev, vtol, _NO_POINT) if ev < P else -1
         if j >= 0 and S is None and _arriving_too(v, s, k, table, P, ev, vtol, j) >= 0:
-            # three or more at once (mirror-image pairs of proportional strokes): the state names two sides
-            # at most, so the motion is decided for all of them and followed until their slips leave
-            # round-off (a time of order vtol over their rates), after which their signs say their sides
-            c, a = _tie_motion(v, s, k, table, P, R, vtol, general)
-            tau = _tie_clearance(v, s, k, table, P, vtol, a, h)
-            if c >= 0:
-                stuck, z1, z2 = c, -1, -1
-                d = 0.0
-                w0c, sc, _ = _line(k, table, P, c)
-                x -= (w0c + sc * (s + 0.5 * tau)) * tau
-                s += tau
-                v = -(w0c + sc * s)
-                continue
-            A, beta, b = _tie_coeffs(v, s, k, table, P, R, vtol, a, general)
-            e, p1, p2, p3 = _flow_coefficients(b, tau)
-            g = A - b * v
-            x += v * tau + g * p2 + beta * p3
-            v = v + g * p1 + beta * p2
-            d *= e
-            s += tau
+            # three or more at once (mirror-image pairs of proportional strokes): the step's state names two sides
+            # at most, so the motion is decided for all of them
+            stuck, v, s, x, d = _through_tie(v, s, x, d, k, table, P, R, vtol, h, general)
             z1, z2 = -1, -1
             continue
         if j >= 0:
@@ -1543,6 +1511,24 @@ def _tie_motion(v, s, k, table, P, R, vtol, general):
         if (r == 0 or g[r] > keys[order[r - 1]]) and (r == n or g[r] < keys[order[r]]):
             return np.int64(-1), g[r]
     return np.int64(-1), g[n]
+
+
+@njit(cache=True, error_model="numpy")
+def _through_tie(v, s, x, d, k, table, P, R, vtol, h, general):
+    """Three or more point breakpoints at zero slip at (v, s), integral x and derivative d so far: the motion
+    decided for all of them (``_tie_motion``), followed until their slips leave round-off (about 4 vtol over
+    their rates; from there their signs say their sides): (the contact that sticks or -1, v, s, x, d) then."""
+    c, a = _tie_motion(v, s, k, table, P, R, vtol, general)
+    tau = _tie_clearance(v, s, k, table, P, vtol, a, h)
+    if c >= 0:
+        w0c, sc, _ = _line(k, table, P, c)
+        x -= (w0c + sc * (s + 0.5 * tau)) * tau
+        s += tau
+        return c, -(w0c + sc * s), s, x, 0.0
+    A, beta, b = _tie_coeffs(v, s, k, table, P, R, vtol, a, general)
+    e, p1, p2, p3 = _flow_coefficients(b, tau)
+    g = A - b * v
+    return np.int64(-1), v + g * p1 + beta * p2, s + tau, x + v * tau + g * p2 + beta * p3, d * e
 
 
 @njit(cache=True, inline="always", error_model="numpy")
