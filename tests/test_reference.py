@@ -11,6 +11,7 @@ from __future__ import annotations
 import gymnasium as gym
 import numpy as np
 import pytest
+from gait_keywords import draw_task
 from hypothesis import assume, given, note, settings
 from hypothesis import strategies as st
 from reference_solver import Reference
@@ -213,26 +214,6 @@ def test_every_env_rewards_what_implicit_euler_integrates_and_converges_to(env_i
         assert np.all(np.abs(run.v_end[1:, -1] - run.v_end[1:, -2]) <= tol)  # settled: the claim is tested
 
 
-_SPACE = dict(grip_min=st.floats(0.0, 0.9), period=st.floats(0.2, 2.0))
-_KEYWORDS = {
-    "chain": st.fixed_dictionaries(
-        dict(
-            _SPACE,
-            n_masses=st.integers(2, 5),
-            waveform=st.sampled_from(["smooth", "piecewise_linear"]),
-            harmonics=st.integers(1, 3),
-            grip_harmonics=st.integers(0, 2),
-            knots=st.integers(2, 7),
-            mu_forward=st.floats(0.05, 1.0),
-            mu_backward=st.floats(0.05, 1.0),
-        )
-    ),
-    "body": st.fixed_dictionaries(
-        dict(_SPACE, cells=st.integers(2, 30), max_amplitude=st.floats(0.05, 0.9), max_waves=st.floats(0.2, 3.0))
-    ),
-}
-
-
 @pytest.mark.parametrize("env_id", ENV_IDS)
 @settings(max_examples=6)
 @given(data=st.data())
@@ -240,9 +221,7 @@ def test_every_env_gait_space_builds_crawlers_implicit_euler_agrees_with(env_id,
     # gait spaces away from the defaults (5 masses, knots, feet lifted to zero grip, 2-30 cells, long and short
     # periods): the crawler a gait decodes to, solved at 4096 steps, against the reference (the env scores
     # that crawler at its own n_steps bit for bit: tests/test_tasks.py)
-    keywords = data.draw(_KEYWORDS["body" if "Continuous" in env_id else "chain"])
-    task = gym.make(env_id, slope_range=(0.0, 0.1), friction_scale_range=(0.7, 1.3), **keywords).unwrapped.task
-    rng = np.random.default_rng(data.draw(st.integers(0, 2**16)))
+    task, rng = draw_task(data, env_id, (0.0, 0.1))
     action = rng.uniform(-1.0, 1.0, task.dim)
     low, high = task.ranges.array.T
     try:

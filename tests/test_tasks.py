@@ -5,6 +5,7 @@ from __future__ import annotations
 import gymnasium as gym
 import numpy as np
 import pytest
+from gait_keywords import draw_task
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -241,25 +242,6 @@ def test_a_sampled_batch_is_one_allocation_of_disjoint_arrays(space):
         assert np.all(a == j), names[j]
 
 
-# what every gait space takes, then each kind's own
-_SPACE_KEYWORDS = dict(grip_min=st.floats(0.0, 0.9), period=st.floats(0.2, 2.0), n_steps=st.integers(16, 300))
-_CHAIN_KEYWORDS = st.fixed_dictionaries(
-    dict(
-        _SPACE_KEYWORDS,
-        n_masses=st.integers(2, 5),
-        waveform=st.sampled_from(["smooth", "piecewise_linear"]),
-        harmonics=st.integers(1, 3),
-        grip_harmonics=st.integers(0, 2),
-        knots=st.integers(2, 7),
-        mu_forward=st.floats(0.05, 1.0),
-        mu_backward=st.floats(0.05, 1.0),
-    )
-)
-_BODY_KEYWORDS = st.fixed_dictionaries(
-    dict(_SPACE_KEYWORDS, cells=st.integers(2, 30), max_amplitude=st.floats(0.05, 0.9), max_waves=st.floats(0.2, 3.0))
-)
-
-
 @pytest.mark.parametrize("env_id", ENV_IDS)
 @settings(max_examples=8)
 @given(data=st.data())
@@ -267,9 +249,7 @@ def test_every_env_scores_a_gait_as_its_checked_crawler_solves(env_id, data):
     # the batch path (compiled sampler, one solve for the batch) against each gait's checked crawler through
     # ``limit_cycle``, on keywords and contexts away from the defaults: a piecewise-linear space whose knots
     # missed the grid's nodes was 1-5 % off here
-    keywords = data.draw(_BODY_KEYWORDS if "Continuous" in env_id else _CHAIN_KEYWORDS)
-    task = gym.make(env_id, slope_range=(0.0, 0.05), friction_scale_range=(0.7, 1.3), **keywords).unwrapped.task
-    rng = np.random.default_rng(data.draw(st.integers(0, 2**16)))
+    task, rng = draw_task(data, env_id, (0.0, 0.05))
     actions = rng.uniform(-1.0, 1.0, (3, task.dim))
     contexts = task.ranges.array[:, 0] + (task.ranges.array[:, 1] - task.ranges.array[:, 0]) * rng.random((3, 3))
     result = task.evaluate(actions, contexts)
