@@ -1437,11 +1437,17 @@ def _slip_sides(v, s, k, table, P, R, za, ra, zb, rb, S, general):
 
 
 @njit(cache=True, inline="always")
+def _at_zero_slip(v, s, k, table, i, vtol):
+    """Point contact i has a breakpoint and its slip at (v, s) is zero within vtol (rounded as ``_coeffs`` does)."""
+    o = _CW * i
+    return table[k, o + _BP] != 0.0 and abs(v + table[k, o + _W0] + table[k, o + _SIG] * s) <= vtol
+
+
+@njit(cache=True, inline="always")
 def _arriving_too(v, s, k, table, P, q, vtol, other):
     """A point breakpoint besides q and other at zero slip (within round-off) at (v, s), or -1."""
     for i in range(P):
-        o = _CW * i
-        if i != q and i != other and table[k, o + _BP] != 0.0 and abs(v + table[k, o + _W0] + table[k, o + _SIG] * s) <= vtol:
+        if i != q and i != other and _at_zero_slip(v, s, k, table, i, vtol):
             return i
     return -1
 
@@ -1460,15 +1466,12 @@ def _tie_coeffs(v, s, k, table, P, R, vtol, a, general):
     leaves to under v' = a (forward where a + sig > 0), whatever its round-off says."""
     A, beta, b = _coeffs(v, s, k, table, P, R, _NO_POINT, _NO_SIDE, _NO_POINT, _NO_SIDE, general)
     for i in range(P):
+        if not _at_zero_slip(v, s, k, table, i, vtol):
+            continue
         o = _CW * i
-        if table[k, o + _BP] == 0.0:
-            continue
-        u = v + table[k, o + _W0] + table[k, o + _SIG] * s  # as _coeffs rounds it: the side it took
-        if abs(u) > vtol:
-            continue
         sig = table[k, o + _SIG]
         y = table[k, o + _W0] + sig * s
-        have = _side(u, i, _NO_POINT, _NO_SIDE, _NO_POINT, _NO_SIDE)
+        have = _side(v + table[k, o + _W0] + sig * s, i, _NO_POINT, _NO_SIDE, _NO_POINT, _NO_SIDE)  # the side _coeffs took
         want = 1 if a + sig > 0.0 else -1
         if have != want:
             a1, be1, b1 = _side_terms(k, table, o, y, sig, want)
@@ -1488,8 +1491,7 @@ def _tie_motion(v, s, k, table, P, R, vtol, general):
     idx = np.empty(P, dtype=np.int64)
     n = 0
     for i in range(P):
-        o = _CW * i
-        if table[k, o + _BP] != 0.0 and abs(v + table[k, o + _W0] + table[k, o + _SIG] * s) <= vtol:
+        if _at_zero_slip(v, s, k, table, i, vtol):
             idx[n] = i
             n += 1
     keys = np.empty(n)
@@ -1537,10 +1539,9 @@ def _tie_clearance(v, s, k, table, P, vtol, a, h):
     rate a + sig; those that stay at zero, the stuck one, ignored), at most the rest of the step."""
     tau = 0.0
     for i in range(P):
-        o = _CW * i
-        if table[k, o + _BP] == 0.0 or abs(v + table[k, o + _W0] + table[k, o + _SIG] * s) > vtol:
+        if not _at_zero_slip(v, s, k, table, i, vtol):
             continue
-        rate = abs(a + table[k, o + _SIG])
+        rate = abs(a + table[k, _CW * i + _SIG])
         if rate > 0.0:
             tau = max(tau, 4.0 * vtol / rate)
     return min(tau, h - s)

@@ -54,7 +54,6 @@ def _periods(v0, periods, h, mass, load, wa, wb, mu_p, mu_m, c_p, c_m, s, tu, tv
     largest acceleration met, m/s^2."""
     out = np.empty((v0.size, periods))
     disp = np.empty(v0.size)
-    trace = np.empty(h.size)
     accel = 0.0
     for r in range(v0.size):
         v = v0[r]
@@ -91,11 +90,9 @@ def _periods(v0, periods, h, mass, load, wa, wb, mu_p, mu_m, c_p, c_m, s, tu, tv
                 dx += 0.5 * h[k] * (v + x)
                 accel = max(accel, abs(x - v) / h[k])
                 v = x
-                if r == 0:
-                    trace[k] = v
             out[r, p] = v
             disp[r] = dx
-    return out, disp, accel, trace
+    return out, disp, accel
 
 
 def _tables(laws) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -107,6 +104,12 @@ def _tables(laws) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
             tn[i] = len(f.psi.u)
             tu[i, : tn[i]], tv[i, : tn[i]] = f.psi.u, f.psi.values
     return tu, tv, tn
+
+
+def _slope(tables) -> float:
+    """The Stribeck parts' largest slopes summed over the contacts, N s/m (before their scales)."""
+    tu, tv, tn = tables
+    return float(sum(np.max(np.abs(np.diff(tv[i, : tn[i]]) / np.diff(tu[i, : tn[i]]))) for i in range(tn.size) if tn[i]))
 
 
 class Reference:
@@ -135,25 +138,20 @@ class Reference:
         self.coef = [np.ascontiguousarray(c, dtype=float) for c in coef]
         self.load = np.ascontiguousarray(load, dtype=float)
         self.tables = tables
-        if self.steepness * self.h.max() >= 0.5 * self.mass:
+        if _slope(tables) * float(np.max(np.abs(self.coef[4]))) * self.h.max() >= 0.5 * self.mass:
             raise ValueError("steps too coarse for the Stribeck slopes: the implicit step would not be monotone")
-
-    @property
-    def steepness(self) -> float:
-        """The largest total slope of the Stribeck parts, N s/m (the implicit step needs ``M / h`` above it)."""
-        tu, tv, tn = self.tables
-        steep = sum(np.max(np.abs(np.diff(tv[i, : tn[i]]) / np.diff(tu[i, : tn[i]]))) for i in range(tn.size) if tn[i])
-        return float(steep * np.max(np.abs(self.coef[4])))
 
     @staticmethod
     def steps_for(crawler: ce.DiscreteCrawler, steps: int = 2000) -> int:
         """``steps``, or more (even) where the Stribeck slopes need shorter steps for a monotone implicit step."""
-        steep = sum(
-            float(np.max(np.abs(np.diff(f.psi.values) / np.diff(f.psi.u)))) for f in crawler.friction if f.psi is not None
-        )
         scale = max(float(np.max(np.abs(f.psi_scale(np.linspace(0, crawler.period, 257))))) for f in crawler.friction)
-        need = int(np.ceil(4.0 * steep * scale * crawler.period / crawler.total_mass))
+        need = int(np.ceil(4.0 * _slope(_tables(crawler.friction)) * scale * crawler.period / crawler.total_mass))
         return max(steps, need + need % 2)
+
+    @classmethod
+    def of(cls, crawler: ce.DiscreteCrawler | ce.ContinuousCrawler, steps: int = 2000) -> Reference:
+        """``chain`` or ``body``, as the crawler is."""
+        return cls.body(crawler, steps) if isinstance(crawler, ce.ContinuousCrawler) else cls.chain(crawler, steps)
 
     @classmethod
     def chain(cls, crawler: ce.DiscreteCrawler, steps: int = 2000) -> Reference:
@@ -195,7 +193,7 @@ class Reference:
         (each pair of steps merged) for the error estimate."""
         v0 = np.atleast_1d(np.asarray(v0, dtype=float))
         data = (self.h, self.mass, self.load, self.wa, self.wb, *self.coef, *self.tables)
-        ends, disp, accel, trace = _periods(v0, periods, *data)
+        ends, disp, accel = _periods(v0, periods, *data)
         h2 = self.h[0::2] + self.h[1::2]
 
         def merged(w):
@@ -203,16 +201,10 @@ class Reference:
 
         coef2 = [np.ascontiguousarray(c[1::2]) for c in self.coef]
         load2 = np.ascontiguousarray(self.load[1::2])
-        half, disp_half, _, _ = _periods(
-            v0, periods, h2, self.mass, load2, merged(self.wa), merged(self.wb), *coef2, *self.tables
-        )
+        half, disp_half, _ = _periods(v0, periods, h2, self.mass, load2, merged(self.wa), merged(self.wb), *coef2, *self.tables)
         change = accel * float(self.h.max())
         spread = max(float(np.max(np.abs(ends - half))), float(np.max(np.abs(disp - disp_half))) / self.period)
-        return Run(ends, disp, change, change + spread, trace)
-
-    def poincare(self, v0) -> np.ndarray:
-        """``Phi(v0)``, m/s, shape (len(v0),)."""
-        return self.run(v0).v_end[:, 0]
+        return Run(ends, disp, change, change + spread)
 
 
 @dataclass(frozen=True)
@@ -227,14 +219,12 @@ class Run:
         error: the scale of the run's error, m/s: ``step_change`` plus the largest change of the
             results (velocities, and displacements over T) on steps twice as long, which measures the
             error a first-order method accumulates over smooth stretches.
-        trace: the first start's velocity at each step end of the last period, m/s, shape (K,).
     """
 
     v_end: np.ndarray
     displacement: np.ndarray
     step_change: float
     error: float
-    trace: np.ndarray
 
 
 _COEFFICIENTS = ("mu_plus", "mu_minus", "c_plus", "c_minus", "psi_scale")

@@ -183,9 +183,7 @@ def _task_and_gaits(env_id: str, seed: int, n: int = 2):
     task = env.unwrapped.task
     rng = np.random.default_rng(seed)
     actions = rng.uniform(-1.0, 1.0, (n, task.dim))
-    low, high = task.ranges.array.T
-    contexts = low + (high - low) * rng.random((n, 3))
-    return task, actions, contexts
+    return task, actions, np.array([task.ranges.draw(rng) for _ in range(n)])
 
 
 @pytest.mark.parametrize("seed", [0, 1])
@@ -202,16 +200,16 @@ def test_every_env_rewards_what_implicit_euler_integrates_and_converges_to(env_i
         assert bool(valid) == lc.converged
         if not valid:
             continue
-        body = isinstance(crawler, ce.ContinuousCrawler)
-        ref = Reference.body(crawler, 2000) if body else Reference.chain(crawler, 2000)
+        ref = Reference.of(crawler)
         lo, hi = lc.bounds
-        run = ref.run([lc.alpha, lo, hi], 4)
-        tol = SLACK * run.error
-        assert abs(run.v_end[0, 0] - lc.alpha) <= tol
-        first = ref.run([lc.alpha], 1)
-        assert abs(first.displacement[0] / crawler.period - low) <= tol
-        assert np.all(run.v_end[1:, -1] >= lc.alpha - tol) and np.all(run.v_end[1:, -1] <= lc.beta + tol)
-        assert np.all(np.abs(run.v_end[1:, -1] - run.v_end[1:, -2]) <= tol)  # settled: the claim is tested
+        cycle = ref.run([lc.alpha])  # each set of starts within its own error scale, as in _agrees
+        tol = SLACK * cycle.error
+        assert abs(cycle.v_end[0, 0] - lc.alpha) <= tol
+        assert abs(cycle.displacement[0] / crawler.period - low) <= tol
+        far = ref.run([lo, hi], 4)
+        tol = SLACK * far.error
+        assert np.all(far.v_end[:, -1] >= lc.alpha - tol) and np.all(far.v_end[:, -1] <= lc.beta + tol)
+        assert np.all(np.abs(far.v_end[:, -1] - far.v_end[:, -2]) <= tol)  # settled: the claim is tested
 
 
 @pytest.mark.parametrize("env_id", ENV_IDS)
@@ -223,15 +221,13 @@ def test_every_env_gait_space_builds_crawlers_implicit_euler_agrees_with(env_id,
     # that crawler at its own n_steps bit for bit: tests/test_tasks.py)
     task, rng = draw_task(data, env_id, (0.0, 0.1))
     action = rng.uniform(-1.0, 1.0, task.dim)
-    low, high = task.ranges.array.T
     try:
-        crawler = task.space.crawler(action, low + (high - low) * rng.random(3))
+        crawler = task.space.crawler(action, task.ranges.draw(rng))
     except ValueError:  # no attractor: the friction cannot hold the load (the env scores the failure reward)
         assume(False)
     lc = ce.limit_cycle(crawler, 4096)
     assume(lc.converged)
-    body = isinstance(crawler, ce.ContinuousCrawler)
-    _agrees(crawler, Reference.body(crawler, 2000) if body else Reference.chain(crawler, 2000), lc)
+    _agrees(crawler, Reference.of(crawler), lc)
 
 
 def test_the_reference_sees_a_wrong_law():
