@@ -7,23 +7,29 @@ same scaling on the batch kernels without a parallel compile of each (seconds of
 batch kernel goes through here, because ``prange`` kernels and pool threads taking turns measured
 slower on two threads than on one (``benchmarks/RESULTS.md``). A row's values never depend on its
 block, so results are bit-identical for any thread count.
+
+A batch of many chunks (``GaitTask.solve``) runs each chunk's whole pipeline (sample, bounds, search)
+as one task on one thread instead (``run_tasks``): a chunk's arrays stay in the cache of the core that
+wrote them, and no thread waits at a barrier between its stages (measured: the pipeline scaled 1.5-1.7x
+on 2 cores with its kernels split, about 2x with its chunks split).
 """
 
 from __future__ import annotations
 
 import os
 import threading
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor, wait
 
 import numba
 
 from . import tiers
 
-__all__ = ["run_blocks"]
+__all__ = ["run_blocks", "run_tasks", "task_rows"]
 
 _lock = threading.Lock()
 _pools: dict[int, ThreadPoolExecutor] = {}
+_task = threading.local()  # ``inline``: this thread runs a task of ``run_tasks``, whose kernels stay on it
 
 
 def _forget_pools() -> None:
@@ -61,6 +67,9 @@ def run_blocks(kernel: Callable[..., None], n_rows: int, args: tuple, per_thread
     whole = (0, n_rows, *args)
     if tiers.prefers_python(kernel, whole) and tiers.interpreted(kernel, whole) is not tiers.FAILED:
         return  # one block: Python's threads would only take turns
+    if getattr(_task, "inline", False):
+        kernel(0, n_rows, *args)
+        return
     most = n_rows // max(1, min_rows)
     threads = numba.get_num_threads() if most > 1 else 1  # one block needs no thread query (a single env's gait)
     blocks = min(threads * per_thread, most)
@@ -72,3 +81,47 @@ def run_blocks(kernel: Callable[..., None], n_rows: int, args: tuple, per_thread
     wait(futures)  # every block ends before anything (an error included) goes back to the caller
     for f in futures:
         f.result()
+
+
+def task_rows(n_rows: int, chunk: int) -> list[tuple[int, int]]:
+    """The row ranges ``[start, stop)`` of ``run_tasks`` over a batch: chunks of at most ``chunk`` rows,
+    as many as the threads where the batch is less than that many chunks (one chunk: one range, whose
+    kernels then split it among the threads).
+
+    Args:
+        n_rows: the batch size.
+        chunk: most rows in a task (its memory, B x steps x contacts arrays, stays bounded).
+    """
+    threads = numba.get_num_threads() if n_rows > chunk else 1
+    size = chunk if threads == 1 else min(chunk, -(-n_rows // threads))
+    return [(i, min(i + size, n_rows)) for i in range(0, n_rows, size)]
+
+
+def _inline(task: Callable, item: object) -> object:
+    _task.inline = True
+    try:
+        return task(item)
+    finally:
+        _task.inline = False
+
+
+def run_tasks(task: Callable, items: Sequence) -> list:
+    """``[task(item) for item in items]``, the tasks spread over every thread, each task's kernels
+    (``run_blocks``) in one block on the thread that runs it.
+
+    Args:
+        task: a function of one item whose compiled work goes through ``run_blocks``.
+        items: its arguments, in order.
+
+    Returns:
+        The results, in the items' order.
+
+    Raises:
+        Whatever a task raised (the first one in order, after every task has finished).
+    """
+    threads = numba.get_num_threads() if len(items) > 1 else 1
+    if threads == 1 or getattr(_task, "inline", False):
+        return [task(item) for item in items]
+    futures = [_executor(threads).submit(_inline, task, item) for item in items]
+    wait(futures)
+    return [f.result() for f in futures]

@@ -21,6 +21,7 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 
 from . import validation as check
+from ._threads import run_tasks, task_rows
 from .limit_cycle import LimitCycleBatch, Tolerances, converge, limit_cycles
 from .models import DEFAULT_STEPS
 from .sampled import SampledCrawler
@@ -31,7 +32,8 @@ __all__ = ["GaitSpace", "ContextRanges", "GaitTask", "TaskResult", "PeriodResult
 REWARD_MODES = ("guaranteed", "from_state")
 
 CHUNK = 128
-"""Gaits sampled and solved together by ``GaitTask.solve``: their arrays stay in cache."""
+"""Most gaits sampled and solved together by ``GaitTask.solve``: their arrays stay in cache (a batch of
+more runs its chunks on every thread at once, ``_threads.run_tasks``)."""
 
 
 @runtime_checkable
@@ -316,15 +318,17 @@ class GaitTask:
 
     def _solve(self, a: np.ndarray, ctx: np.ndarray, from_rest: bool, strict: bool, tol: Tolerances) -> LimitCycleBatch:
         """``solve`` of validated actions (B, dim) and contexts (B, 3)."""
-        parts = []
-        for i in range(0, a.shape[0], CHUNK):
-            acts, ctxs = a[i : i + CHUNK], ctx[i : i + CHUNK]
 
-            def resample(g: int, n: int, acts: np.ndarray = acts, ctxs: np.ndarray = ctxs) -> SampledCrawler:
+        def chunk(rows: tuple[int, int]) -> LimitCycleBatch:
+            acts, ctxs = a[rows[0] : rows[1]], ctx[rows[0] : rows[1]]
+
+            def resample(g: int, n: int) -> SampledCrawler:
                 return self.space.sample(acts[g : g + 1], ctxs[g : g + 1], n, validate=False)
 
             sampled = self.space.sample(acts, ctxs, self.n_steps, validate=False)
-            parts.append(limit_cycles(sampled, self.n_steps, tol, False, from_rest, resample, strict))
+            return limit_cycles(sampled, self.n_steps, tol, False, from_rest, resample, strict)
+
+        parts = run_tasks(chunk, task_rows(a.shape[0], CHUNK))
         return LimitCycleBatch.concatenate(parts) if parts else LimitCycleBatch.empty()
 
     def evaluate(self, actions: np.ndarray, contexts: np.ndarray | None = None, validate: bool = True) -> TaskResult:

@@ -367,6 +367,74 @@ def test_a_block_that_raises_raises_in_the_caller():
     assert np.all(out == 1.0)  # every block ran to its end before the error came back
 
 
+def test_a_batch_of_many_chunks_gives_the_bits_of_one_thread():
+    # past CHUNK gaits each chunk's pipeline runs whole on one thread (run_tasks): order and bits must not move,
+    # nor a borderline verdict's re-check on a finer sampling
+    import numba
+
+    from crawler_env.tasks import CHUNK
+
+    space = DiscreteGaitSpace()
+    rng = np.random.default_rng(21)
+    B = 2 * CHUNK + 37
+    actions = rng.uniform(-1, 1, (B, space.dim))
+    contexts = np.column_stack([rng.uniform(0, 0.15, B), rng.uniform(0.7, 1.3, B), rng.uniform(0.8, 1.2, B)])
+    task = GaitTask(space, n_steps=96)
+    before = numba.get_num_threads()
+    runs = {}
+    try:
+        for n in sorted({1, min(2, numba.config.NUMBA_NUM_THREADS), numba.config.NUMBA_NUM_THREADS}):
+            numba.set_num_threads(n)
+            r = task.solve(actions, contexts)
+            runs[n] = np.stack([r.alpha, r.beta, r.velocity_low, r.derivative, r.periods, r.n_steps, r.status])
+    finally:
+        numba.set_num_threads(before)
+    for r in runs.values():
+        np.testing.assert_array_equal(r, runs[1])
+    alone = task.solve(actions[CHUNK + 5], contexts[CHUNK + 5])
+    assert alone.velocity_low[0] == runs[1][2, CHUNK + 5]
+
+
+def test_tasks_keep_their_order_and_a_failing_task_raises_after_the_others():
+    import threading
+
+    import numba
+
+    from crawler_env._threads import run_blocks, run_tasks, task_rows
+
+    assert task_rows(0, 128) == []
+    assert task_rows(100, 128) == [(0, 100)]  # one chunk: its kernels split it among the threads
+    before = numba.get_num_threads()
+    done, inner = [], []
+
+    def kernel(start, stop, out):
+        inner.append((start, stop, threading.current_thread().name))
+        out[start:stop] = 1.0
+
+    def task(rows):
+        out = np.zeros(rows[1] - rows[0])
+        run_blocks(kernel, out.size, (out,), per_thread=4)
+        if rows[0] == 128:
+            raise ValueError("chunk 128 failed")
+        done.append(rows)
+        return rows
+
+    try:
+        numba.set_num_threads(min(2, numba.config.NUMBA_NUM_THREADS))
+        if numba.get_num_threads() < 2:
+            pytest.skip("one thread: tasks run on the caller")
+        rows = task_rows(300, 128)
+        assert rows == [(0, 128), (128, 256), (256, 300)]
+        assert task_rows(200, 128) == [(0, 100), (100, 200)]  # fewer chunks than threads: one per thread
+        assert run_tasks(task, [rows[0], rows[2]]) == [rows[0], rows[2]]
+        assert all(start == 0 for start, _, _ in inner)  # a task's kernel ran as one block, on the task's thread
+        with pytest.raises(ValueError, match="chunk 128 failed"):
+            run_tasks(task, rows)
+        assert sorted(done[2:]) == [rows[0], rows[2]]  # the others ran to their end
+    finally:
+        numba.set_num_threads(before)
+
+
 def test_a_forked_child_solves_on_its_own_pool():
     # a fork (SubprocVecEnv, multiprocessing) copies no threads: the child must not wait on the parent's pool
     import multiprocessing as mp
