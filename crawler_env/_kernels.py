@@ -27,10 +27,37 @@ from typing import NamedTuple
 
 import numpy as np
 from numba import njit, types
-from numba.extending import overload
+from numba.extending import intrinsic, overload
+from numba.np.arrayobj import make_array, populate_array
 
 from ._numba_cache import prune_stale_indexes
 from ._threads import run_blocks
+
+
+def borrowed(a):
+    """``a`` itself, as a view without a reference count, for the hot loops: numba counts references to an
+    array (an atomic add) at each call that takes it and each return, which cost about half the search's time
+    (measured with perf). The view must not outlive ``a`` (it is never returned or stored)."""
+    return a
+
+
+@intrinsic
+def _borrowed_view(typingctx, a):
+    def codegen(context, builder, sig, args):
+        src = make_array(sig.args[0])(context, builder, args[0])
+        out = make_array(sig.return_type)(context, builder)
+        populate_array(out, data=src.data, shape=src.shape, strides=src.strides, itemsize=src.itemsize, meminfo=None)
+        return out._getvalue()
+
+    return a(a), codegen
+
+
+@overload(borrowed)
+def _borrowed_typed(a):
+    if isinstance(a, types.Array):
+        return lambda a: _borrowed_view(a)
+    if isinstance(a, types.NoneType):
+        return lambda a: None
 
 
 class Raw(NamedTuple):
@@ -600,6 +627,19 @@ def _ramp_scratch(R):
     )
 
 
+def _borrowed_scratch(scratch):
+    """``scratch`` (a ``RampScratch``) with every array ``borrowed``: it must not outlive ``scratch``."""
+    return scratch
+
+
+@overload(_borrowed_scratch)
+def _borrowed_scratch_typed(scratch):
+    return lambda scratch: RampScratch(
+        borrowed(scratch.end_u), borrowed(scratch.end_jump), borrowed(scratch.end_slope), borrowed(scratch.order),
+        borrowed(scratch.tmp), borrowed(scratch.bounds),
+    )  # fmt: skip
+
+
 @njit(cache=True, error_model="numpy")
 def _ramp_ends(wa, wb, rmp, rmm, inv, scratch):
     """One step's ramp cell ends into ``scratch`` (entry 2r: cell r's a end, 2r + 1 its b end, in the
@@ -717,15 +757,18 @@ def _fill_contacts(g, raw, table, stribeck_scale, sums):
 
 
 @njit(cache=True, error_model="numpy")
-def _fill_globals(g, raw, table, sums, general):
+def _fill_globals(g, raw, table, sums, general, scratch):
     """Complete gait g's table rows after ``_fill_contacts``: ties merged, the event list, ramps and
     the global columns (see ``TABLE``). Returns whether the gait is a plain chain (``_PLAIN``).
-    ``general``: ``Raw.general``; None compiles it without the ramps."""
+    ``general``: ``Raw.general``; None compiles it without the ramps. ``scratch``: ``_ramp_scratch(R)``."""
     N, P = raw.w.shape[1], raw.w.shape[2]
     R = raw.ramp_wa.shape[2]
     inv = 1.0 / raw.mass[g]
     plain = R == 0
-    scratch = _ramp_scratch(R)
+    # passed to a helper at every step: borrowed (the caller's arrays, and raw's, outlive this call)
+    table = borrowed(table)
+    scratch = _borrowed_scratch(scratch)
+    wa, wb, mp, mm = borrowed(raw.ramp_wa), borrowed(raw.ramp_wb), borrowed(raw.ramp_mu_plus), borrowed(raw.ramp_mu_minus)
     for k in range(N):
         gmax, visc, slope_max, peak = sums[k, 0], sums[k, 1], sums[k, 2], sums[k, 3]
         vtol = ROUNDOFF * peak
@@ -734,11 +777,9 @@ def _fill_globals(g, raw, table, sums, general):
         step = Step(k, P, R)
         _list_events(table, step)
         for r in range(R):
-            gmax += raw.ramp_mu_plus[g, k, r] + raw.ramp_mu_minus[g, k, r]
+            gmax += mp[g, k, r] + mm[g, k, r]
         if general is not None and R > 0:
-            a_s, a_c = _ramp_ends(
-                raw.ramp_wa[g, k], raw.ramp_wb[g, k], raw.ramp_mu_plus[g, k], raw.ramp_mu_minus[g, k], inv, scratch
-            )
+            a_s, a_c = _ramp_ends(wa[g, k], wb[g, k], mp[g, k], mm[g, k], inv, scratch)
             _fill_ramps(table, k, P, R, a_s, a_c, scratch)
         else:
             table[k, _CW * P] = 0.0
@@ -763,7 +804,7 @@ def fill_tables(g, raw, table, stribeck_scale):
     R = raw.ramp_wa.shape[2]
     sums = np.empty((N, 4))
     stribeck = _fill_contacts(g, raw, table, stribeck_scale, sums)
-    plain = _fill_globals(g, raw, table, sums, raw.general)
+    plain = _fill_globals(g, raw, table, sums, raw.general, _ramp_scratch(raw.ramp_wa.shape[2]))
     for k in range(N):  # a gait-level flag, decided once here rather than in every evaluation
         table[k, _col(P, R, _PLAIN)] = 1.0 if plain else 0.0
     return stribeck
@@ -1606,6 +1647,20 @@ def _stribeck_state_typed(stribeck, gait, P):
     return _fresh_stribeck
 
 
+def _borrowed_stribeck(S):
+    """``S`` (a ``Stribeck``, or None) with every array ``borrowed``: it must not outlive ``S``."""
+    return S
+
+
+@overload(_borrowed_stribeck)
+def _borrowed_stribeck_typed(S):
+    if isinstance(S, types.NoneType):
+        return lambda S: None
+    return lambda S: Stribeck(
+        borrowed(S.scale), borrowed(S.knot_slip), borrowed(S.knot_psi), borrowed(S.n_knots), borrowed(S.cell), borrowed(S.knot)
+    )
+
+
 @njit(cache=True, error_model="numpy")
 def _run(v, periods, gait, rec, mode):
     """Integrate ``periods`` periods of ``gait`` (a ``Gait``) from v: (v end, displacement, dv/dv0, status).
@@ -1627,7 +1682,10 @@ def _periods(v, periods, gait, rec, mode, S, general):
     """``_run`` with the gait's ``Stribeck`` data S (None: the Stribeck path is not compiled) and
     ``Gait.general`` (None: nor is the general one). Numba drops a branch on ``arg is None`` before
     typing, so these arguments, not the gait's fields, decide what is compiled."""
-    table = gait.table
+    # borrowed: passed to a helper at every step; gait and S are the caller's, so they outlive the views (S
+    # itself is not rebound: numba prunes the branches on ``S is None`` only for an argument never assigned)
+    table = borrowed(gait.table)
+    stribeck = _borrowed_stribeck(S)
     n, P = gait.stribeck_scale.shape
     R = (table.shape[1] - _GLOBAL - 2 - (_CW + 1) * P) // 6
     max_events = _max_events(P, R, S, gait.has_stribeck)
@@ -1639,7 +1697,7 @@ def _periods(v, periods, gait, rec, mode, S, general):
             kp = k - 1 if k > 0 else n - 1
             c = _stuck_contact(v, kp, table, P)
             if S is not None and gait.has_stribeck:
-                v, dx, dk, status = _step(v, k, kp, table, P, R, c, S, max_events, 1)
+                v, dx, dk, status = _step(v, k, kp, table, P, R, c, stribeck, max_events, 1)
             elif general is None or plain:
                 v, dx, dk, status = _step(v, k, kp, table, P, R, c, None, max_events, None)
             else:

@@ -103,3 +103,25 @@ print(sum(len(d.signatures) > 0 for d in kernels.values()), twice, literal)
     compiled, rest = once.split(" ", 1)
     assert int(compiled) >= 20
     assert rest == "[] []"
+
+
+def test_a_borrowed_view_reads_and_writes_the_array_it_borrows():
+    # the hot loops read their tables through views without a reference count (K.borrowed): the same memory
+    from numba import njit
+
+    @njit
+    def through_view(a, b):
+        v = K.borrowed(a)
+        w = K.borrowed(b)
+        total = 0.0
+        for i in range(v.shape[0]):
+            for j in range(v.shape[1]):
+                total += v[i, j]
+                w[i, j] = 2.0 * v[i, j]
+        return total
+
+    a = np.arange(12.0).reshape(3, 4)
+    b = np.zeros((3, 4))
+    assert through_view(a, b) == a.sum()
+    np.testing.assert_array_equal(b, 2.0 * a)
+    assert K.borrowed(a) is a  # the Python tier runs the kernels with the arrays themselves
