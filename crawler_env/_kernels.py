@@ -35,26 +35,36 @@ from ._threads import run_blocks
 
 
 def borrowed(a):
-    """``a`` itself, as a view without a reference count, for the hot loops: numba counts references to an
-    array (an atomic add) at each call that takes it and each return, which cost about half the search's time
-    (measured with perf). The view must not outlive ``a`` (it is never returned or stored)."""
+    """``a`` itself (an array, a NamedTuple of arrays, or None), as views without a reference count, for the
+    hot loops: numba counts references to an array (an atomic add) at each call that takes it and each return,
+    which cost about half the search's time (measured with perf). The views must not outlive ``a`` (they are
+    never returned or stored)."""
     return a
+
+
+def _view(context, builder, ty, value):
+    """The array ``value`` of type ``ty``: its data, shape and strides, with no owner (no reference count)."""
+    src = make_array(ty)(context, builder, value)
+    out = make_array(ty)(context, builder)
+    populate_array(out, data=src.data, shape=src.shape, strides=src.strides, itemsize=src.itemsize, meminfo=None)
+    return out._getvalue()
 
 
 @intrinsic
 def _borrowed_view(typingctx, a):
     def codegen(context, builder, sig, args):
-        src = make_array(sig.args[0])(context, builder, args[0])
-        out = make_array(sig.return_type)(context, builder)
-        populate_array(out, data=src.data, shape=src.shape, strides=src.strides, itemsize=src.itemsize, meminfo=None)
-        return out._getvalue()
+        if isinstance(a, types.Array):
+            return _view(context, builder, a, args[0])
+        items = [_view(context, builder, t, builder.extract_value(args[0], i)) for i, t in enumerate(a.types)]
+        return context.make_tuple(builder, a, items)
 
     return a(a), codegen
 
 
 @overload(borrowed)
 def _borrowed_typed(a):
-    if isinstance(a, types.Array):
+    arrays = isinstance(a, types.BaseNamedTuple) and all(isinstance(t, types.Array) for t in a.types)
+    if isinstance(a, types.Array) or arrays:
         return lambda a: _borrowed_view(a)
     if isinstance(a, types.NoneType):
         return lambda a: None
@@ -627,19 +637,6 @@ def _ramp_scratch(R):
     )
 
 
-def _borrowed_scratch(scratch):
-    """``scratch`` (a ``RampScratch``) with every array ``borrowed``: it must not outlive ``scratch``."""
-    return scratch
-
-
-@overload(_borrowed_scratch)
-def _borrowed_scratch_typed(scratch):
-    return lambda scratch: RampScratch(
-        borrowed(scratch.end_u), borrowed(scratch.end_jump), borrowed(scratch.end_slope), borrowed(scratch.order),
-        borrowed(scratch.tmp), borrowed(scratch.bounds),
-    )  # fmt: skip
-
-
 @njit(cache=True, error_model="numpy")
 def _ramp_ends(wa, wb, rmp, rmm, inv, scratch):
     """One step's ramp cell ends into ``scratch`` (entry 2r: cell r's a end, 2r + 1 its b end, in the
@@ -767,7 +764,7 @@ def _fill_globals(g, raw, table, sums, general, scratch):
     plain = R == 0
     # passed to a helper at every step: borrowed (the caller's arrays, and raw's, outlive this call)
     table = borrowed(table)
-    scratch = _borrowed_scratch(scratch)
+    scratch = borrowed(scratch)
     wa, wb, mp, mm = borrowed(raw.ramp_wa), borrowed(raw.ramp_wb), borrowed(raw.ramp_mu_plus), borrowed(raw.ramp_mu_minus)
     for k in range(N):
         gmax, visc, slope_max, peak = sums[k, 0], sums[k, 1], sums[k, 2], sums[k, 3]
@@ -1647,20 +1644,6 @@ def _stribeck_state_typed(stribeck, gait, P):
     return _fresh_stribeck
 
 
-def _borrowed_stribeck(S):
-    """``S`` (a ``Stribeck``, or None) with every array ``borrowed``: it must not outlive ``S``."""
-    return S
-
-
-@overload(_borrowed_stribeck)
-def _borrowed_stribeck_typed(S):
-    if isinstance(S, types.NoneType):
-        return lambda S: None
-    return lambda S: Stribeck(
-        borrowed(S.scale), borrowed(S.knot_slip), borrowed(S.knot_psi), borrowed(S.n_knots), borrowed(S.cell), borrowed(S.knot)
-    )
-
-
 @njit(cache=True, error_model="numpy")
 def _run(v, periods, gait, rec, mode):
     """Integrate ``periods`` periods of ``gait`` (a ``Gait``) from v: (v end, displacement, dv/dv0, status).
@@ -1685,7 +1668,7 @@ def _periods(v, periods, gait, rec, mode, S, general):
     # borrowed: passed to a helper at every step; gait and S are the caller's, so they outlive the views (S
     # itself is not rebound: numba prunes the branches on ``S is None`` only for an argument never assigned)
     table = borrowed(gait.table)
-    stribeck = _borrowed_stribeck(S)
+    stribeck = borrowed(S)
     n, P = gait.stribeck_scale.shape
     R = (table.shape[1] - _GLOBAL - 2 - (_CW + 1) * P) // 6
     max_events = _max_events(P, R, S, gait.has_stribeck)

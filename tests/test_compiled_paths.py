@@ -125,3 +125,15 @@ def test_a_borrowed_view_reads_and_writes_the_array_it_borrows():
     assert through_view(a, b) == a.sum()
     np.testing.assert_array_equal(b, 2.0 * a)
     assert K.borrowed(a) is a  # the Python tier runs the kernels with the arrays themselves
+
+    @njit
+    def through_tuple(scratch):  # a NamedTuple of arrays (the ramp scratch, the Stribeck data): each field a view
+        view = K.borrowed(scratch)
+        view.order[0] = 7
+        return view.end_u.sum(), view.bounds.shape[0]
+
+    scratch = K.RampScratch(
+        np.arange(4.0), np.zeros(4), np.zeros(4), np.zeros(4, np.int64), np.zeros(4, np.int64), np.zeros(5, np.int64)
+    )
+    assert through_tuple(scratch) == (6.0, 5)
+    assert scratch.order[0] == 7
