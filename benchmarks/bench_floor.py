@@ -16,9 +16,10 @@ to the previous motion after a few steps), one thread, best of ``--repeats`` wal
 
 The kernel's own parts are timed beside them (one thread): the per-gait table filling
 (``fill_tables`` into one scratch table) and the dissipation bounds (``summarize``). The certified
-path runs twice: the kernel alone on one prebuilt ``SampledCrawler`` (``ce.limit_cycles``), and
-what an env pays (``GaitTask.solve``: decode, sample, solve), each on one thread and on every thread
-numba has.
+path runs twice: the kernel alone on prebuilt arrays (``ce.limit_cycles`` of a ``SampledCrawler``;
+its bounds and tables are cached on the batch, so each repeat solves a copy without them, as a new
+batch is solved: bounds, tables, search and verdict), and what an env pays (``GaitTask.solve``:
+decode, sample, solve), each on one thread and on every thread numba has.
 
     python benchmarks/bench_floor.py [--gaits 2000] [--steps 512] [--periods 2.15] [--repeats 5]
 """
@@ -26,6 +27,7 @@ numba has.
 from __future__ import annotations
 
 import argparse
+import copy
 import time
 
 import numba
@@ -123,6 +125,14 @@ def fill_only(raw, G):
     return acc
 
 
+def uncached(sampled):
+    """A copy of ``sampled`` without its cached bounds and tables (a new batch of the same arrays)."""
+    fresh = copy.copy(sampled)
+    for name in ("_summary", "tables"):
+        fresh.__dict__.pop(name, None)
+    return fresh
+
+
 def best_wall(f, repeats: int) -> float:
     walls = []
     for _ in range(repeats):
@@ -162,7 +172,7 @@ def main() -> None:
     parts = None
     for threads in sorted({1, all_threads}):
         numba.set_num_threads(threads)
-        kernel = best_wall(lambda: ce.limit_cycles(sampled, args.steps, from_rest=False), args.repeats) / G
+        kernel = best_wall(lambda: ce.limit_cycles(uncached(sampled), args.steps, from_rest=False), args.repeats) / G
         env = best_wall(lambda: task.solve(actions), args.repeats) / G
         rows.append((threads, kernel, env))
         if threads == 1:

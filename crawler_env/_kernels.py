@@ -421,24 +421,6 @@ def _limited_slope(wp, w, wn, inv_b, inv_c, inv_f, back, ahead):
     return 0.0
 
 
-@njit(cache=True, error_model="numpy")
-def _velocity_peak(g, raw):
-    """max |w| over contacts, ramp ends and steps of gait g, floored at 1e-3 m/s: its velocity scale."""
-    w, wa, wb = raw.w, raw.ramp_wa, raw.ramp_wb
-    N, P = w.shape[1], w.shape[2]
-    R = wa.shape[2]
-    peak = 1e-3
-    # conditional expressions: numba's float max() defeats the optimiser here
-    for k in range(N):
-        for i in range(P):
-            x = abs(w[g, k, i])
-            peak = x if x > peak else peak
-        for r in range(R):
-            x = abs(wa[g, k, r]) if abs(wa[g, k, r]) > abs(wb[g, k, r]) else abs(wb[g, k, r])
-            peak = x if x > peak else peak
-    return peak
-
-
 @njit(cache=True, inline="always")
 def _tied(table, k, i, j, vtol):
     oi = _CW * i
@@ -698,12 +680,12 @@ def _fill_ramps(table, k, P, R, a_s, a_c, scratch):
     table[k, _col(P, R, _NRAMP)] = m
 
 
-@njit(cache=True, error_model="numpy")
-def _fill_contacts(g, raw, table, stribeck_scale, sums):
-    """The contacts' columns of gait g's table rows (see ``TABLE``) and their Stribeck scales over M
-    into ``stribeck_scale`` (N, P); per step into ``sums`` (N, 4): the load's and the contacts' dry
-    forces (N), summed viscous coefficients (N s/m), the largest slope of a slip offset (m/s^2) and
-    the velocity scale (m/s), which ``_fill_globals`` completes. Returns whether a Stribeck part is there.
+@njit(cache=True, inline="always", error_model="numpy")
+def _contact_columns(g, k, raw, table, stribeck_scale, inv):
+    """The contacts' columns of row k of gait g's table (see ``TABLE``) and their Stribeck scales over M
+    into ``stribeck_scale[k]``. Returns the step's load and dry forces (N), summed viscous coefficients
+    (N s/m), largest slope of a slip offset (m/s^2) and velocity scale (m/s), and whether a contact has
+    a Stribeck part there.
 
     Within a step, contact i's slip offset is linear in time, ``w_k + sigma_k (t - t_mid)``
     (mean exactly the difference quotient ``w_k``, so a period still has zero net shape drift;
@@ -711,63 +693,63 @@ def _fill_contacts(g, raw, table, stribeck_scale, sums):
     velocities the integrator meets move with the shape, which makes the scheme second order
     for smooth gaits and exact for piecewise-linear ones."""
     N, P = raw.w.shape[1], raw.w.shape[2]
-    inv = 1.0 / raw.mass[g]
     wm, hg = raw.w, raw.h
+    kp = k - 1 if k > 0 else N - 1
+    kn = k + 1 if k + 1 < N else 0
+    h = hg[g, k]
+    back = not raw.kink[g, k]
+    ahead = not raw.kink[g, kn]
+    inv_b = 2.0 / (hg[g, kp] + h)
+    inv_f = 2.0 / (h + hg[g, kn])
+    inv_c = 1.0 / (0.5 * hg[g, kp] + h + 0.5 * hg[g, kn])
+    Bk = raw.load[g, k]
+    gmax = Bk if Bk > 0.0 else -Bk
+    visc = 0.0
+    slope_max = 0.0
+    peak = 1e-3
     stribeck = False
-    for k in range(N):
-        kp = k - 1 if k > 0 else N - 1
-        kn = k + 1 if k + 1 < N else 0
-        h = hg[g, k]
-        back = not raw.kink[g, k]
-        ahead = not raw.kink[g, kn]
-        inv_b = 2.0 / (hg[g, kp] + h)
-        inv_f = 2.0 / (h + hg[g, kn])
-        inv_c = 1.0 / (0.5 * hg[g, kp] + h + 0.5 * hg[g, kn])
-        Bk = raw.load[g, k]
-        gmax = Bk if Bk > 0.0 else -Bk
-        visc = 0.0
-        slope_max = 0.0
-        peak = 1e-3
-        for i in range(P):
-            o = _CW * i
-            mp, mm = raw.mu_plus[g, k, i], raw.mu_minus[g, k, i]
-            vp, vm = raw.c_plus[g, k, i], raw.c_minus[g, k, i]
-            sig = _limited_slope(wm[g, kp, i], wm[g, k, i], wm[g, kn, i], inv_b, inv_c, inv_f, back, ahead)
-            table[k, o + _W0] = wm[g, k, i] - 0.5 * h * sig
-            table[k, o + _SIG] = sig
-            table[k, o + _W1] = wm[g, k, i] + 0.5 * h * sig
-            table[k, o + _REP] = i
-            table[k, o + _MP] = mp * inv
-            table[k, o + _MM] = mm * inv
-            table[k, o + _CP] = vp * inv
-            table[k, o + _CM] = vm * inv
-            table[k, o + _BP] = 1.0 if (mp + mm > 0.0 or vp != vm) else 0.0
-            gmax += mp + mm
-            visc += vp + vm
-            slope_max = abs(sig) if abs(sig) > slope_max else slope_max
-            x = abs(wm[g, k, i]) + 0.5 * h * abs(sig)
-            peak = x if x > peak else peak
-            stribeck_scale[k, i] = raw.psi_scale[g, k, i] * inv if raw.psi_n[g, i] > 0 else 0.0
-            stribeck = stribeck or stribeck_scale[k, i] != 0.0
-        sums[k, 0], sums[k, 1], sums[k, 2], sums[k, 3] = gmax, visc, slope_max, peak
-    return stribeck
+    for i in range(P):
+        o = _CW * i
+        mp, mm = raw.mu_plus[g, k, i], raw.mu_minus[g, k, i]
+        vp, vm = raw.c_plus[g, k, i], raw.c_minus[g, k, i]
+        sig = _limited_slope(wm[g, kp, i], wm[g, k, i], wm[g, kn, i], inv_b, inv_c, inv_f, back, ahead)
+        table[k, o + _W0] = wm[g, k, i] - 0.5 * h * sig
+        table[k, o + _SIG] = sig
+        table[k, o + _W1] = wm[g, k, i] + 0.5 * h * sig
+        table[k, o + _REP] = i
+        table[k, o + _MP] = mp * inv
+        table[k, o + _MM] = mm * inv
+        table[k, o + _CP] = vp * inv
+        table[k, o + _CM] = vm * inv
+        table[k, o + _BP] = 1.0 if (mp + mm > 0.0 or vp != vm) else 0.0
+        gmax += mp + mm
+        visc += vp + vm
+        slope_max = abs(sig) if abs(sig) > slope_max else slope_max
+        x = abs(wm[g, k, i]) + 0.5 * h * abs(sig)
+        peak = x if x > peak else peak
+        stribeck_scale[k, i] = raw.psi_scale[g, k, i] * inv if raw.psi_n[g, i] > 0 else 0.0
+        stribeck = stribeck or stribeck_scale[k, i] != 0.0
+    return gmax, visc, slope_max, peak, stribeck
 
 
 @njit(cache=True, error_model="numpy")
-def _fill_globals(g, raw, table, sums, general, scratch):
-    """Complete gait g's table rows after ``_fill_contacts``: ties merged, the event list, ramps and
-    the global columns (see ``TABLE``). Returns whether the gait is a plain chain (``_PLAIN``).
+def _fill_rows(g, raw, table, stribeck_scale, general, scratch):
+    """Gait g's table rows (see ``TABLE``), each whole before the next (it stays in cache): the contacts'
+    columns (``_contact_columns``), then the row's ties merged, its event list, ramps and global columns.
+    Returns whether a Stribeck part is there and whether the gait is a plain chain (``_PLAIN``).
     ``general``: ``Raw.general``; None compiles it without the ramps. ``scratch``: ``_ramp_scratch(R)``."""
     N, P = raw.w.shape[1], raw.w.shape[2]
     R = raw.ramp_wa.shape[2]
     inv = 1.0 / raw.mass[g]
     plain = R == 0
+    stribeck = False
     # passed to a helper at every step: borrowed (the caller's arrays, and raw's, outlive this call)
     table = borrowed(table)
     scratch = borrowed(scratch)
     wa, wb, mp, mm = borrowed(raw.ramp_wa), borrowed(raw.ramp_wb), borrowed(raw.ramp_mu_plus), borrowed(raw.ramp_mu_minus)
     for k in range(N):
-        gmax, visc, slope_max, peak = sums[k, 0], sums[k, 1], sums[k, 2], sums[k, 3]
+        gmax, visc, slope_max, peak, row_stribeck = _contact_columns(g, k, raw, table, stribeck_scale, inv)
+        stribeck = stribeck or row_stribeck
         vtol = ROUNDOFF * peak
         if _has_ties(table, k, P, vtol):
             _merge_ties(table, k, P, vtol)
@@ -789,7 +771,7 @@ def _fill_globals(g, raw, table, sums, general, scratch):
         table[k, _col(P, R, _ATOL)] = ROUNDOFF * (gmax * inv + visc * inv * 2.0 * peak + slope_max)
         table[k, _col(P, R, _VTOL)] = vtol
         plain = plain and table[k, _col(P, R, _B0)] == 0.0
-    return plain
+    return stribeck, plain
 
 
 @njit(cache=True, error_model="numpy")
@@ -799,9 +781,7 @@ def fill_tables(g, raw, table, stribeck_scale):
     whether the gait has a Stribeck part."""
     N, P = raw.w.shape[1], raw.w.shape[2]
     R = raw.ramp_wa.shape[2]
-    sums = np.empty((N, 4))
-    stribeck = _fill_contacts(g, raw, table, stribeck_scale, sums)
-    plain = _fill_globals(g, raw, table, sums, raw.general, _ramp_scratch(raw.ramp_wa.shape[2]))
+    stribeck, plain = _fill_rows(g, raw, table, stribeck_scale, raw.general, _ramp_scratch(R))
     for k in range(N):  # a gait-level flag, decided once here rather than in every evaluation
         table[k, _col(P, R, _PLAIN)] = 1.0 if plain else 0.0
     return stribeck
@@ -2005,82 +1985,112 @@ def _psi_sups(sign, psi, P):
     return far, near, reach
 
 
-@njit(cache=True, error_model="numpy")
-def _bound(sign, hs, M, W, B, mu, c, rmu, ps, psi):
-    """Bound v_+ (sign=+1) or -v_- (sign=-1) of one gait from cond:Dcoer; and the far mean force (N).
-
-    For v >= R every contact slides forward and the friction beats the load over a period:
-    ``v_+ = R + ||l_d^+||_1``. ``psi``: the gait's Stribeck tables (knots (P, L), values (P, L),
-    counts (P,)), or None in a batch without any. Returns (bound, mean force at far velocities / M
-    over a period times T, i.e. ``A_far``); bound is NaN when ``C <= 0`` and ``A_far >= 0`` (no attractor).
-    """
-    N, P = mu.shape
-    far, near, reach = _psi_sups(sign, psi, P)
-    # per-step sums once; the bound itself then loops over steps only
-    base = np.empty(N)
-    c_k = np.empty(N)
-    c_sum = 0.0
-    far_sum = 0.0
-    near_sum = 0.0
-    for k in range(N):
-        bk = sign * B[k]
-        ck = 0.0
-        sf = 0.0
-        sn = 0.0
-        for i in range(P):
-            bk -= mu[k, i]
-            ck += c[k, i]
-        if psi is not None:  # a batch without Stribeck tables neither reads its scales nor adds their zeros
-            for i in range(P):
-                sf += ps[k, i] * far[i]
-                sn += ps[k, i] * near[i]
-        for q in range(rmu.shape[1]):
-            bk -= rmu[k, q]
-        base[k] = bk
-        c_k[k] = ck
-        c_sum += hs[k] * ck
-        far_sum += hs[k] * (bk + sf)
-        near_sum += hs[k] * (bk + sn)
-    C = c_sum / M
-    A_far = far_sum / M
-    A_near = near_sum / M
-    if C <= 0.0 and A_far >= 0.0:
-        return np.nan, A_far
+@njit(cache=True, inline="always", error_model="numpy")
+def _radius(C, A_far, A_near, reach, W):
+    """Where every contact slides one way, from a side's mean forces (see ``_bounds``): (R, whether
+    the near sup is used)."""
     use_near = A_near < 0.0
     A = A_near if use_near else A_far
     r = 0.0 if use_near else reach
     if A - C * r >= 0.0:
         r = r + (A - C * r) / (C if C > 0.0 else 1.0) + 0.5 * W
-    sup = near if use_near else far
-    ell = 0.0
+    return r, use_near
+
+
+@njit(cache=True, error_model="numpy")
+def _bounds(g, raw, psi):
+    """Gait g's bounds v_+ and -v_- from cond:Dcoer, its far mean forces (over M, times T) forward
+    and backward, and its velocity scale ``max |w|`` over contacts and ramp ends (floored at 1e-3 m/s).
+
+    For v >= R every contact slides forward and the friction beats the load over a period:
+    ``v_+ = R + ||l_d^+||_1`` (mirrored for v_-). ``psi``: the gait's Stribeck tables (knots (P, L),
+    values (P, L), counts (P,)), or None in a batch without any. A bound is NaN when its side's
+    ``C <= 0`` and ``A_far >= 0`` (no attractor). Both sides in one pass over the steps, each side's
+    sums in the order of the steps (their results do not depend on the other side's)."""
+    hs, M, B = raw.h[g], raw.mass[g], raw.load[g]
+    mup, mum, cp, cm, ps = raw.mu_plus[g], raw.mu_minus[g], raw.c_plus[g], raw.c_minus[g], raw.psi_scale[g]
+    rmp, rmm, w, wa, wb = raw.ramp_mu_plus[g], raw.ramp_mu_minus[g], raw.w[g], raw.ramp_wa[g], raw.ramp_wb[g]
+    N, P = mup.shape
+    R = rmp.shape[1]
+    far_p, near_p, reach_p = _psi_sups(_PLUS, psi, P)
+    far_m, near_m, reach_m = _psi_sups(_MINUS, psi, P)
+    # per-step sums once; the bounds then loop over steps only
+    base_p, base_m, ck_p, ck_m = np.empty(N), np.empty(N), np.empty(N), np.empty(N)
+    peak = 1e-3
+    c_p = far_sum_p = near_sum_p = 0.0
+    c_m = far_sum_m = near_sum_m = 0.0
+    # conditional expressions: numba's float max() defeats the optimiser here
     for k in range(N):
-        e = base[k] - c_k[k] * r
+        for i in range(P):
+            x = abs(w[k, i])
+            peak = x if x > peak else peak
+        for r in range(R):
+            x = abs(wa[k, r]) if abs(wa[k, r]) > abs(wb[k, r]) else abs(wb[k, r])
+            peak = x if x > peak else peak
+        bp = B[k]
+        bm = -B[k]
+        cpk = 0.0
+        cmk = 0.0
+        sfp = snp = sfm = snm = 0.0
+        for i in range(P):
+            bp -= mup[k, i]
+            cpk += cp[k, i]
+            bm -= mum[k, i]
+            cmk += cm[k, i]
+        if psi is not None:  # a batch without Stribeck tables neither reads its scales nor adds their zeros
+            for i in range(P):
+                sfp += ps[k, i] * far_p[i]
+                snp += ps[k, i] * near_p[i]
+                sfm += ps[k, i] * far_m[i]
+                snm += ps[k, i] * near_m[i]
+        for q in range(R):
+            bp -= rmp[k, q]
+            bm -= rmm[k, q]
+        base_p[k], base_m[k], ck_p[k], ck_m[k] = bp, bm, cpk, cmk
+        c_p += hs[k] * cpk
+        far_sum_p += hs[k] * (bp + sfp)
+        near_sum_p += hs[k] * (bp + snp)
+        c_m += hs[k] * cmk
+        far_sum_m += hs[k] * (bm + sfm)
+        near_sum_m += hs[k] * (bm + snm)
+    C_p, A_far_p, A_near_p = c_p / M, far_sum_p / M, near_sum_p / M
+    C_m, A_far_m, A_near_m = c_m / M, far_sum_m / M, near_sum_m / M
+    r_p, near_side_p = _radius(C_p, A_far_p, A_near_p, reach_p, peak)
+    r_m, near_side_m = _radius(C_m, A_far_m, A_near_m, reach_m, peak)
+    sup_p = near_p if near_side_p else far_p
+    sup_m = near_m if near_side_m else far_m
+    ell_p = 0.0
+    ell_m = 0.0
+    for k in range(N):
+        e_p = base_p[k] - ck_p[k] * r_p
+        e_m = base_m[k] - ck_m[k] * r_m
         if psi is not None:
             for i in range(P):
-                e += ps[k, i] * sup[i]
-        ell += hs[k] * abs(e)
-    ell /= M
-    return W + r + ell, A_far
+                e_p += ps[k, i] * sup_p[i]
+                e_m += ps[k, i] * sup_m[i]
+        ell_p += hs[k] * abs(e_p)
+        ell_m += hs[k] * abs(e_m)
+    ell_p /= M
+    ell_m /= M
+    up = np.nan if C_p <= 0.0 and A_far_p >= 0.0 else peak + r_p + ell_p
+    down = np.nan if C_m <= 0.0 and A_far_m >= 0.0 else peak + r_m + ell_m
+    return up, down, A_far_p, A_far_m, peak
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
 def _summary_block(first, last, raw, out):
     """``summarize`` of gaits first ... last - 1 into ``out`` (a ``Summary``)."""
-    T, M, B = raw.period, raw.mass, raw.load
-    mup, mum, cp, cm, ps = raw.mu_plus, raw.mu_minus, raw.c_plus, raw.c_minus, raw.psi_scale
-    psu, psv, psn = raw.psi_u, raw.psi_v, raw.psi_n
-    rmp, rmm, hs = raw.ramp_mu_plus, raw.ramp_mu_minus, raw.h
+    T, M = raw.period, raw.mass
+    ps, psu, psv, psn = raw.psi_scale, raw.psi_u, raw.psi_v, raw.psi_n
     N, P = raw.w.shape[1], raw.w.shape[2]
     for g in range(first, last):
-        peak = _velocity_peak(g, raw)
         stribeck = False
         for i in range(P):
             if psn[g, i] > 0:
                 for k in range(N):
                     stribeck = stribeck or ps[g, k, i] != 0.0
         psi = _if_stribeck(raw.stribeck, (psu[g], psv[g], psn[g]))
-        up, fp = _bound(_PLUS, hs[g], M[g], peak, B[g], mup[g], cp[g], rmp[g], ps[g], psi)
-        down, fm = _bound(_MINUS, hs[g], M[g], peak, B[g], mum[g], cm[g], rmm[g], ps[g], psi)
+        up, down, fp, fm, peak = _bounds(g, raw, psi)
         out.v_plus[g] = up
         out.v_minus[g] = -down
         out.far_force[g, 0] = fp * M[g] / T[g]

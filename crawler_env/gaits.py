@@ -147,20 +147,45 @@ def _signal(coeffs, wave, out):
             nxt = j + 1 if j + 1 < K else 0
             out[p] = coeffs[j] * (1 - f) + coeffs[nxt] * f
         return
-    D, n_peak = wave.peak.shape
-    peak = 1.0
-    for p in range(n_peak):
-        s = 0.0
-        for d in range(D):
-            s += coeffs[d] * wave.peak[d, p]
-        peak = max(peak, abs(s))
+    at_peak, basis = wave.peak, wave.basis
+    D, n_peak = at_peak.shape
+    # the series on the peak grid term by term (each point's sum in the order d = 0 ... D - 1, as a
+    # point-by-point sum would add them), which vectorises over the points
+    s = np.zeros(n_peak)
+    for d in range(D):
+        c = coeffs[d]
+        for p in range(n_peak):
+            s[p] += c * at_peak[d, p]
+    peak = _abs_max(s, 1.0)
     out[:] = 0.0
     for d in range(D):
         c = coeffs[d]
         for p in range(n):
-            out[p] += c * wave.basis[d, p]
+            out[p] += c * basis[d, p]
     for p in range(n):
         out[p] /= peak
+
+
+@njit(cache=True, inline="always")
+def _abs_max(x, floor):
+    """max(floor, max |x|) over x (n,), in four running maxima (one is a chain of dependent compares;
+    the maximum of finite values does not depend on the order they are taken in)."""
+    m0 = m1 = m2 = m3 = floor
+    n = x.shape[0]
+    q = 0
+    while q + 4 <= n:
+        a0, a1, a2, a3 = abs(x[q]), abs(x[q + 1]), abs(x[q + 2]), abs(x[q + 3])
+        m0 = a0 if a0 > m0 else m0
+        m1 = a1 if a1 > m1 else m1
+        m2 = a2 if a2 > m2 else m2
+        m3 = a3 if a3 > m3 else m3
+        q += 4
+    for p in range(q, n):
+        a0 = abs(x[p])
+        m0 = a0 if a0 > m0 else m0
+    m0 = m1 if m1 > m0 else m0
+    m2 = m3 if m3 > m2 else m2
+    return m2 if m2 > m0 else m0
 
 
 class _Chains(NamedTuple):

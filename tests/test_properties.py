@@ -253,6 +253,15 @@ def test_smooth_gaits_never_pull_and_stay_within_bernsteins_bound_off_peak_point
     assert np.all(sampled.mu_plus >= 0.0) and np.all(sampled.mu_minus >= 0.0)
 
 
+@given(st.lists(st.floats(-1e3, 1e3, **finite), max_size=13), st.floats(0.0, 2.0, **finite))
+def test_a_series_peak_is_the_largest_magnitude_whatever_lane_it_falls_in(values, floor):
+    # the sampler's peak runs four maxima side by side and a tail: every length, every position of the largest
+    from crawler_env.gaits import _abs_max
+
+    x = np.asarray(values, dtype=float)
+    assert _abs_max(x, floor) == max([floor, *np.abs(x)])
+
+
 @st.composite
 def stribeck_crawlers(draw):
     """Two or three masses, at least one with a Stribeck law, over decades of friction, viscosity and period
