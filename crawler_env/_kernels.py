@@ -1044,6 +1044,21 @@ def _G(v, s, k, table, P, R, z1, s1, z2, s2, S, vdot, general):
     return A, beta, b
 
 
+# the same source compiled inline, for the scan's hottest calls of G (``_G_hot``)
+_coeffs_inlined = njit(inline="always", error_model="numpy")(_coeffs.py_func)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _G_hot(v, s, k, table, P, R, z1, s1, z2, s2, S, vdot, general):
+    """``_G`` for the free flight and a stuck contact's friction bounds in ``_step`` (at every event of
+    every step), with a plain chain's ``_coeffs`` inlined there (``S`` and ``general`` None): measured
+    0.88x the dry search's time, for 2-3 s more compilation; the other paths call ``_G`` as it is."""
+    if S is None:
+        if general is None:
+            return _coeffs_inlined(v, s, k, table, P, R, np.int64(z1), np.int64(s1), np.int64(z2), np.int64(s2), general)
+    return _G(v, s, k, table, P, R, z1, s1, z2, s2, S, vdot, general)
+
+
 @njit(cache=True, inline="always", error_model="numpy")
 def _slip(fc, g, beta, b, sig, t):
     """Slip after t of free flow (v' = a + beta t - b v, g = a - b v now) relative to a breakpoint
@@ -1143,6 +1158,23 @@ def _next_root(fc, g, beta, b, sig, tmax, on):
         tn = t - ft / dft if dft != 0.0 else lo - 1.0
         t = tn if lo < tn < hi else 0.5 * (lo + hi)
     return hi
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _contact_root(fc, g, beta, b, sig, tmax, on):
+    """``_next_root`` of a contact's slip, its linear case (no viscous part, no load ramp: f(t) = fc +
+    (g + sig) t, every free flight of a dry chain) decided here, inlined into the scan. A root that
+    cannot lie in (0, tmax] (f moving away from zero, or twice tmax's reach short of it: its
+    quotient then rounds above tmax) is turned down without the division, with the same result."""
+    if b == 0.0 and beta == 0.0:
+        rate = g + sig
+        if on or rate == 0.0 or (fc > 0.0) == (rate > 0.0):
+            return _INF
+        if abs(fc) > 2.0 * tmax * abs(rate):
+            return _INF
+        t = -fc / rate
+        return t if 0.0 < t <= tmax else _INF
+    return _next_root(fc, g, beta, b, sig, tmax, on)
 
 
 @njit(cache=True, inline="always")
@@ -1262,8 +1294,8 @@ def _step(v, k, kp, table, P, R, c, S, max_events, general):
     for _ in range(max_events):
         if stuck >= 0:
             w0c, sc, w1c = _line(k, table, P, stuck)
-            Ap, bep, bp = _G(v, s, k, table, P, R, stuck, _PLUS, z2, s2, S, -sc, general)
-            Am, bem, bm = _G(v, s, k, table, P, R, stuck, _MINUS, z2, s2, S, -sc, general)
+            Ap, bep, bp = _G_hot(v, s, k, table, P, R, stuck, _PLUS, z2, s2, S, -sc, general)
+            Am, bem, bm = _G_hot(v, s, k, table, P, R, stuck, _MINUS, z2, s2, S, -sc, general)
             gp = Ap - bp * v
             gm = Am - bm * v
             r = -sc
@@ -1346,7 +1378,7 @@ def _step(v, k, kp, table, P, R, c, S, max_events, general):
             s1, s2 = _slip_sides(v, s, k, table, P, R, z1, sa, z2, table[k, _CW * z2 + _SIG], S, general)
             continue
         # free flight
-        A, beta, b = _G(v, s, k, table, P, R, z1, s1, z2, s2, S, np.nan, general)
+        A, beta, b = _G_hot(v, s, k, table, P, R, z1, s1, z2, s2, S, np.nan, general)
         g = A - b * v
         t_ev = h - s
         ev = EV_END
@@ -1356,7 +1388,7 @@ def _step(v, k, kp, table, P, R, c, S, max_events, general):
             if table[k, o + _BP] == 0.0:
                 continue
             sig = table[k, o + _SIG]
-            t = _next_root(v + table[k, o + _W0] + sig * s, g, beta, b, sig, t_ev, i == z1 or i == z2)
+            t = _contact_root(v + table[k, o + _W0] + sig * s, g, beta, b, sig, t_ev, i == z1 or i == z2)
             if t < t_ev:
                 t_ev, ev = t, i
         if general is not None and R > 0:

@@ -137,3 +137,27 @@ def test_a_borrowed_view_reads_and_writes_the_array_it_borrows():
     )
     assert through_tuple(scratch) == (6.0, 5)
     assert scratch.order[0] == 7
+
+
+finite = {"allow_nan": False, "allow_infinity": False}
+
+
+@given(
+    st.floats(-1e300, 1e300, **finite),
+    st.floats(-1e300, 1e300, **finite),
+    st.floats(-1e300, 1e300, **finite),
+    st.floats(1e-300, 1e300, **finite),
+    st.floats(0.25, 3.0, **finite),
+    st.booleans(),
+    st.booleans(),
+)
+def test_a_dry_contacts_root_is_the_general_roots_bit_for_bit(fc, g, sig, tmax, near, at_the_reach, on):
+    # the scan turns down a linear slip's root without its division where the quotient must land beyond
+    # tmax (twice the reach short of zero): the same times as _next_root's division, at every scale,
+    # the subnormal included, and right at the reach (t = tmax within rounding)
+    if at_the_reach and g + sig != 0.0:
+        fc = -(g + sig) * tmax * near  # around the reach and its double, where the shortcut decides
+    args = (fc, g, 0.0, 0.0, sig, tmax, on)
+    assert K._contact_root(*args) == K._next_root(*args)
+    tiny = (fc * 1e-300, g * 1e-300, 0.0, 0.0, sig * 1e-300, tmax, on)  # rates and slips down to subnormal
+    assert K._contact_root(*tiny) == K._next_root(*tiny)
