@@ -276,7 +276,7 @@ STATUS_PERIODS = 2  # a bounded search ran out of periods
 # Constants a compiled helper receives as arguments are numpy scalars, not Python literals: numba types a
 # literal argument by its value (``Literal[int](1)``) and compiles the helper once more for each value it
 # meets (a dry chain's first solve compiled eight versions of ``_coeffs`` and two of ``_run``, ``_periods``,
-# ``_search_edge``, ``_poincare_map``, ``_holds``, ``_arrive`` and ``_bound``: a fifth of its cold start); a
+# ``_search_edge``, ``_poincare_map``, ``_holds``, ``_arrive`` and the bounds: a fifth of its cold start); a
 # numpy scalar is a plain int64 or bool, so each helper compiles once, and LLVM still folds the constant
 # where it inlines the call.
 _PLUS = np.int64(1)  # a side: slipping forward (also: one period)
