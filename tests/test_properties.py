@@ -127,8 +127,11 @@ def test_batched_equals_single(crawler, v0_scale):
     batch = ce.limit_cycles([crawler, crawler.mirrored()])
     for item, c in zip(batch.items, (crawler, crawler.mirrored())):
         single = ce.limit_cycle(c)
-        assert item.average_velocity == single.average_velocity
-        assert (item.alpha, item.beta, item.unique) == (single.alpha, single.beta, single.unique)
+        # the same bits, NaN included (an undecided gait has no average velocity in either)
+        np.testing.assert_array_equal(
+            [item.average_velocity, item.alpha, item.beta], [single.average_velocity, single.alpha, single.beta]
+        )
+        assert item.unique == single.unique and item.message == single.message
     v0 = v0_scale * np.array(crawler.sample().dissipation_bounds()).ravel()
     np.testing.assert_array_equal(ce.poincare([crawler, crawler], v0).v_end, np.tile(ce.poincare(crawler, v0).v_end, 2))
 
