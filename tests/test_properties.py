@@ -136,6 +136,25 @@ def test_batched_equals_single(crawler, v0_scale):
     np.testing.assert_array_equal(ce.poincare([crawler, crawler], v0).v_end, np.tile(ce.poincare(crawler, v0).v_end, 2))
 
 
+@pytest.mark.xfail(
+    strict=True, raises=AssertionError, reason="known: the 256-step cycles of this Stribeck chain and its mirror differ by 5e-4"
+)
+def test_mirror_antisymmetry_of_a_stribeck_chain_at_256_steps():
+    # found by the explore profile (tests/data/stribeck_mirror_case.py); kept until the scheme is mirror-exact
+    # here (at 512 and 2048 steps it is, to round-off), strict so that a fix shows
+    import importlib.util
+    from pathlib import Path
+
+    spec = importlib.util.spec_from_file_location("case", Path(__file__).parent / "data" / "stribeck_mirror_case.py")
+    case = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(case)
+    crawler = case.crawler()
+    fwd, back = ce.limit_cycle(crawler, 256), ce.limit_cycle(crawler.mirrored(), 256)
+    assert fwd.converged and back.converged
+    lo, hi = fwd.velocity_range
+    assert back.velocity_range == pytest.approx((-hi, -lo), abs=1e-7 * _scale(crawler))
+
+
 def _summed(laws: list[ce.FrictionLaw]) -> ce.FrictionLaw:
     names = ("mu_plus", "mu_minus", "c_plus", "c_minus")
     return ce.FrictionLaw(**{n: ce.Sum(tuple(getattr(f, n) for f in laws)) for n in names})
