@@ -2,7 +2,12 @@
 ``HYPOTHESIS_PROFILE=explore`` on ``test_mirror_antisymmetry``, 2026-12-15; ``tests/test_properties.py``
 keeps it as a strict xfail): eight masses, six of them massless, seven dry contacts and one with a
 viscous part and a Stribeck table, two links stroking together. At 256 steps the two velocities differ
-by 1.9e-6 m/s (5e-4 of them); at 512 and 2048 steps they agree to round-off, at 8192 to 1e-9."""
+by 1.9e-6 m/s (5e-4 of them); at 512 and 2048 steps they agree to round-off, at 8192 to 1e-9.
+
+What differs: the mirror image's sampled slip offsets are its own only to round-off (``w`` is not
+bitwise ``-w``), and at step 148 of 256, from the same velocity, the crawler lets the four tied massless
+contacts go and sticks contact 4 while the mirror image keeps the four stuck one step longer: a
+hold decided within round-off of the friction limit, whose consequence is one step's motion."""
 
 import crawler_env as ce
 from crawler_env.friction import StribeckTable
