@@ -14,16 +14,12 @@ Three figures, each the best of ``--repeats`` CPU times:
 from __future__ import annotations
 
 import argparse
-from functools import cached_property
 
 import gymnasium as gym
 import numpy as np
-from timing import best_of  # benchmarks/timing.py (the script's folder is on sys.path)
+from timing import best_of, uncached  # benchmarks/timing.py (the script's folder is on sys.path)
 
 import crawler_env as ce  # registers the ids
-from crawler_env.sampled import SampledCrawler
-
-CACHED = [name for name, attr in vars(SampledCrawler).items() if isinstance(attr, cached_property)]
 
 
 def best_cpu(f, repeats: int) -> float:
@@ -72,10 +68,8 @@ def main() -> None:
 
     def raw():
         for s in sampled:
-            # a batch keeps its bounds once computed: drop what it cached, so the solve includes them as the env's does
-            for name in CACHED:
-                s.__dict__.pop(name, None)
-            ce.limit_cycles(s, task.n_steps, task.tol, from_rest=False, strict=False)
+            # a batch keeps its bounds once computed: solved without what it cached, as the env's batches are
+            ce.limit_cycles(uncached(s), task.n_steps, task.tol, from_rest=False, strict=False)
 
     gaits = args.steps * n
     t_single = best_cpu(single, args.repeats) / args.steps

@@ -27,17 +27,19 @@ decode, sample, solve), each on one thread and on every thread numba has.
 from __future__ import annotations
 
 import argparse
-import copy
 import time
 
 import numba
 import numpy as np
 from numba import njit
+from timing import uncached  # benchmarks/timing.py (the script's folder is on sys.path)
 
 import crawler_env as ce
 from crawler_env import _kernels
 from crawler_env.gaits import DiscreteGaitSpace
 from crawler_env.tasks import GaitTask
+
+RESULTS = ("_summary", "tables")  # what a solve leaves cached on a batch; the sampler's path markers stay known
 
 
 @njit(cache=True, error_model="numpy")
@@ -125,14 +127,6 @@ def fill_only(raw, G):
     return acc
 
 
-def uncached(sampled):
-    """A copy of ``sampled`` without its cached bounds and tables (a new batch of the same arrays)."""
-    fresh = copy.copy(sampled)
-    for name in ("_summary", "tables"):
-        fresh.__dict__.pop(name, None)
-    return fresh
-
-
 def best_wall(f, repeats: int) -> float:
     walls = []
     for _ in range(repeats):
@@ -172,7 +166,7 @@ def main() -> None:
     parts = None
     for threads in sorted({1, all_threads}):
         numba.set_num_threads(threads)
-        kernel = best_wall(lambda: ce.limit_cycles(uncached(sampled), args.steps, from_rest=False), args.repeats) / G
+        kernel = best_wall(lambda: ce.limit_cycles(uncached(sampled, RESULTS), args.steps, from_rest=False), args.repeats) / G
         env = best_wall(lambda: task.solve(actions), args.repeats) / G
         rows.append((threads, kernel, env))
         if threads == 1:

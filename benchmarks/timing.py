@@ -1,8 +1,24 @@
-"""Shared by the benchmarks: best-of-N process time."""
+"""Shared by the benchmarks: best-of-N process time, and a batch without what it cached."""
 
 from __future__ import annotations
 
+import copy
 import time
+from functools import cached_property
+
+from crawler_env.sampled import SampledCrawler
+
+CACHED = tuple(name for name, attr in vars(SampledCrawler).items() if isinstance(attr, cached_property))
+"""Everything a ``SampledCrawler`` computes once and keeps (its bounds, tables, kernel view, path markers)."""
+
+
+def uncached(sampled: SampledCrawler, names: tuple[str, ...] = CACHED) -> SampledCrawler:
+    """A copy of ``sampled`` (the same arrays) without the cached values ``names``: solved as a new batch
+    is, not from what an earlier solve of it left behind."""
+    fresh = copy.copy(sampled)
+    for name in names:
+        fresh.__dict__.pop(name, None)
+    return fresh
 
 
 def best_of(f, repeats: int) -> tuple[float, float]:
