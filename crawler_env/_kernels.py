@@ -1126,17 +1126,27 @@ def _bracket(fc, g, beta, b, sig, tmax, on):
     return -1.0, 0.0, -1.0
 
 
+@njit(cache=True, inline="always", error_model="numpy")
+def _linear_root(fc, rate, tmax, on):
+    """First time in (0, tmax] the linear slip fc + rate t vanishes, inf if none (``on``: fc = 0 now and
+    that crossing does not count), ``-fc / rate`` exactly. A root that cannot lie in (0, tmax] (the slip
+    moving away from zero, or twice tmax's reach short of it: its quotient then rounds above tmax) is
+    turned down without the division."""
+    if on or rate == 0.0 or (fc > 0.0) == (rate > 0.0):
+        return _INF
+    if abs(fc) > 2.0 * tmax * abs(rate):
+        return _INF
+    t = -fc / rate
+    return t if 0.0 < t <= tmax else _INF
+
+
 @njit(cache=True, error_model="numpy")
 def _next_root(fc, g, beta, b, sig, tmax, on):
     """First time in (0, tmax] the slip f (see ``_slip``) vanishes, inf if none. ``on``: f(0) = 0 now
     and the crossing at 0 does not count. f'' has one sign, so f has at most two roots: the ends
     and the extremum bracket them (``_bracket``); a safeguarded Newton iteration solves the bracket."""
     if b == 0.0 and beta == 0.0:
-        rate = g + sig
-        if on or rate == 0.0:
-            return _INF
-        t = -fc / rate
-        return t if 0.0 < t <= tmax else _INF
+        return _linear_root(fc, g + sig, tmax, on)
     if not on and fc != 0.0 and _out_of_reach(fc, g, beta, b, sig, tmax):
         return _INF  # most candidates (far knots) end here, without a search
     lo, flo, hi = _bracket(fc, g, beta, b, sig, tmax, on)
@@ -1162,18 +1172,10 @@ def _next_root(fc, g, beta, b, sig, tmax, on):
 
 @njit(cache=True, inline="always", error_model="numpy")
 def _contact_root(fc, g, beta, b, sig, tmax, on):
-    """``_next_root`` of a contact's slip, its linear case (no viscous part, no load ramp: f(t) = fc +
-    (g + sig) t, every free flight of a dry chain) decided here, inlined into the scan. A root that
-    cannot lie in (0, tmax] (f moving away from zero, or twice tmax's reach short of it: its
-    quotient then rounds above tmax) is turned down without the division, with the same result."""
+    """``_next_root`` of a contact's slip, its linear case (no viscous part, no load ramp: every free
+    flight of a dry chain) decided here, inlined into the scan, without the call."""
     if b == 0.0 and beta == 0.0:
-        rate = g + sig
-        if on or rate == 0.0 or (fc > 0.0) == (rate > 0.0):
-            return _INF
-        if abs(fc) > 2.0 * tmax * abs(rate):
-            return _INF
-        t = -fc / rate
-        return t if 0.0 < t <= tmax else _INF
+        return _linear_root(fc, g + sig, tmax, on)
     return _next_root(fc, g, beta, b, sig, tmax, on)
 
 

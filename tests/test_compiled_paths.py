@@ -7,7 +7,7 @@ import subprocess
 import sys
 
 import numpy as np
-from hypothesis import given
+from hypothesis import example, given
 from hypothesis import strategies as st
 
 from crawler_env import _kernels as K
@@ -151,13 +151,25 @@ finite = {"allow_nan": False, "allow_infinity": False}
     st.booleans(),
     st.booleans(),
 )
-def test_a_dry_contacts_root_is_the_general_roots_bit_for_bit(fc, g, sig, tmax, near, at_the_reach, on):
-    # the scan turns down a linear slip's root without its division where the quotient must land beyond
-    # tmax (twice the reach short of zero): the same times as _next_root's division, at every scale,
-    # the subnormal included, and right at the reach (t = tmax within rounding)
+@example(-1.0, 1.0, 0.0, 1.0, 0.95, True, False)  # inside the step, within the shortcut's margin
+@example(-1.0, 1.0, 0.0, 1.0, 1.0, True, False)  # the root at the step's end
+@example(-1.0, 0.7, 0.3, 0.1, 1.0000000000000002, True, False)  # one ulp beyond it
+@example(-1.0, 1.0, 0.0, 1.0, 2.0, True, False)  # at the shortcut's threshold
+@example(-1.667611133315963, 3.1713945680336613, 0.0, 0.5258289681532502, 1.0, False, False)  # |fc| > tmax |rate|, t = tmax
+def test_a_dry_contacts_root_is_the_quotient_bit_for_bit(fc, g, sig, tmax, near, at_the_reach, on):
+    # a linear slip's root is turned down without its division where the quotient must land beyond
+    # tmax (twice the reach short of zero): the same times as the plain quotient, at every scale, the
+    # subnormal included, and right at the reach (t = tmax within rounding), in the scan and in _next_root
+    def quotient(fc, rate, tmax, on):
+        if on or rate == 0.0:
+            return np.inf
+        t = -fc / rate
+        return t if 0.0 < t <= tmax else np.inf
+
     if at_the_reach and g + sig != 0.0:
         fc = -(g + sig) * tmax * near  # around the reach and its double, where the shortcut decides
-    args = (fc, g, 0.0, 0.0, sig, tmax, on)
-    assert K._contact_root(*args) == K._next_root(*args)
-    tiny = (fc * 1e-300, g * 1e-300, 0.0, 0.0, sig * 1e-300, tmax, on)  # rates and slips down to subnormal
-    assert K._contact_root(*tiny) == K._next_root(*tiny)
+    for scale in (1.0, 1e-300):  # rates and slips down to subnormal
+        f, r, s = fc * scale, g * scale, sig * scale
+        expected = quotient(f, r + s, tmax, on)
+        assert K._contact_root(f, r, 0.0, 0.0, s, tmax, on) == expected
+        assert K._next_root(f, r, 0.0, 0.0, s, tmax, on) == expected
