@@ -223,6 +223,23 @@ class Attractor(NamedTuple):
     status: int
 
 
+class FixedPoint(NamedTuple):
+    """What ``_fixed_point`` found: the root (m/s; NaN if none), its displacement over a period (m),
+    Phi'(root), |g(root)| (m/s), the bracket [lo, hi] it narrowed (m/s) with Phi at its ends (-inf / inf
+    where an end is still the dissipation bound, not an evaluated point), periods used, status."""
+
+    root: float
+    dx: float
+    derivative: float
+    residual: float
+    lo: float
+    hi: float
+    phi_lo: float
+    phi_hi: float
+    used: int
+    status: int
+
+
 class AttractorBatch(NamedTuple):
     """``Attractor`` of every gait of a batch, each field of shape (G,)."""
 
@@ -1901,27 +1918,29 @@ def _search_edge(lo, hi, want_low, search, gait, rec):
 
 @njit(cache=True, error_model="numpy")
 def _fixed_point(v_start, lo, hi, search, gait, rec):
-    """Safeguarded Newton on g = Phi - id inside [lo, hi] from v_start: (root or NaN, its displacement
-    over a period, Phi'(root), |g(root)|, the bracket it narrowed, periods used, status)."""
+    """Safeguarded Newton on g = Phi - id inside [lo, hi] from v_start: a ``FixedPoint`` (the root or NaN,
+    the bracket it narrowed with Phi at its ends, periods used, status)."""
     v = v_start if lo < v_start < hi else 0.5 * (lo + hi)
+    phi_lo, phi_hi = -np.inf, np.inf  # Phi at the bracket's ends once they are evaluated points (not at the bounds)
     used = 0
     while used < search.max_periods:
         vT, dx, d, st = _poincare_map(v, gait, rec, used > 0)
         used += 1
         if st != STATUS_OK:
-            return np.nan, np.nan, np.nan, np.inf, lo, hi, used, st
+            return FixedPoint(np.nan, np.nan, np.nan, np.inf, lo, hi, phi_lo, phi_hi, used, st)
         gv = vT - v
         if abs(gv) <= search.v_tol:
-            return v, dx, d, abs(gv), lo, hi, used, STATUS_OK
+            return FixedPoint(v, dx, d, abs(gv), lo, hi, phi_lo, phi_hi, used, STATUS_OK)
         if gv > 0:
-            lo = lo if lo > v else v
-        else:
-            hi = hi if hi < v else v
+            if v >= lo:
+                lo, phi_lo = v, vT
+        elif v <= hi:
+            hi, phi_hi = v, vT
         cand = v + gv / (1.0 - d) if d < 1.0 else 0.5 * (lo + hi)
         if not (lo < cand < hi):
             cand = 0.5 * (lo + hi)
         v = cand
-    return np.nan, 0.0, 1.0, np.inf, lo, hi, used, STATUS_PERIODS
+    return FixedPoint(np.nan, 0.0, 1.0, np.inf, lo, hi, phi_lo, phi_hi, used, STATUS_PERIODS)
 
 
 @njit(cache=True, error_model="numpy")
@@ -1930,18 +1949,30 @@ def monotone_attractor(v_start, v_lo, v_hi, search, gait, rec):
 
     Safeguarded Newton from ``v_start`` finds one fixed point in the dissipation bounds
     ``[v_lo, v_hi]``; two probes at ``+-width_tol / 2`` certify that the fixed-point interval is
-    narrower than ``width_tol``, else both edges are searched. Every evaluation after the first joins
+    narrower than ``width_tol`` (a probe whose side a Newton step's evaluation already bounds is not
+    run: Phi is non-decreasing), else both edges are searched. Every evaluation after the first joins
     the previous motion where it can (``MODE_JOIN``). ``rec``: scratch, shape (3, N).
     """
-    root, dx_root, d_root, res, lo, hi, used, st = _fixed_point(v_start, v_lo, v_hi, search, gait, rec)
-    if st != STATUS_OK:
-        return Attractor(np.nan, np.nan, np.nan, np.nan, np.nan, np.inf, used, st)
+    fp = _fixed_point(v_start, v_lo, v_hi, search, gait, rec)
+    root, dx_root, d_root, res, lo, hi, used = fp.root, fp.dx, fp.derivative, fp.residual, fp.lo, fp.hi, fp.used
+    if fp.status != STATUS_OK:
+        return Attractor(np.nan, np.nan, np.nan, np.nan, np.nan, np.inf, used, fp.status)
     eps = 0.5 * search.width_tol
-    vm, _, _, _ = _poincare_map(root - eps, gait, rec, _TRUE)
-    vp, _, _, _ = _poincare_map(root + eps, gait, rec, _TRUE)
-    used += 2
-    below = vm - (root - eps) > search.g_tol  # g > 0 just below the root: alpha is the root
-    above = vp - (root + eps) < -search.g_tol
+    # Phi is non-decreasing (orbits of a scalar inclusion with forward uniqueness do not cross: the paper's
+    # th:Abs_gen), so a point the Newton steps evaluated beyond a probe already bounds g there when its
+    # image lies past the probe: g(root - eps) >= Phi(lo) - (root - eps) for lo <= root - eps. The margin
+    # of twice the noise tolerance leaves room for round-off in either map; the probe is then not run.
+    margin = 2.0 * search.g_tol
+    below = lo <= root - eps and fp.phi_lo - (root - eps) > margin  # g > 0 just below the root: alpha is the root
+    if not below:
+        vm, _, _, _ = _poincare_map(root - eps, gait, rec, _TRUE)
+        used += 1
+        below = vm - (root - eps) > search.g_tol
+    above = hi >= root + eps and fp.phi_hi - (root + eps) < -margin
+    if not above:
+        vp, _, _, _ = _poincare_map(root + eps, gait, rec, _TRUE)
+        used += 1
+        above = vp - (root + eps) < -search.g_tol
     if below and above:
         return Attractor(root, root, dx_root, dx_root, d_root, res, used, STATUS_OK)
     alpha, ua, sa = (root, 0, STATUS_OK) if below else _search_edge(lo, root - eps, _TRUE, search, gait, rec)

@@ -3,7 +3,8 @@
 For monotone friction (no Stribeck part) ``g = Phi - id`` is non-increasing
 (``th:Abs_weakmon``): a safeguarded Newton iteration on ``g`` finds a fixed point in a
 few periods, two probes at ``+-width_tol / 2`` certify that the fixed points (an
-interval) are narrower than ``width_tol``, and otherwise both edges ``alpha`` and
+interval) are narrower than ``width_tol`` (a probe whose side a Newton point already
+decides is not run: ``Phi`` is non-decreasing), and otherwise both edges ``alpha`` and
 ``beta`` are searched. A non-unique verdict narrower than ``BORDERLINE`` times the
 velocity scale is confirmed at 4x and 16x the steps: a window that shrinks with the
 step is a discretisation artefact (DESIGN.md section 3), a real family keeps its width.

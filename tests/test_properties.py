@@ -11,6 +11,7 @@ from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 import crawler_env as ce
+from crawler_env import examples as ex
 from crawler_env.gaits import DiscreteGaitSpace
 from crawler_env.schedules import as_schedule
 
@@ -134,6 +135,35 @@ def test_batched_equals_single(crawler, v0_scale):
         assert item.unique == single.unique and item.message == single.message
     v0 = v0_scale * np.array(crawler.sample().dissipation_bounds()).ravel()
     np.testing.assert_array_equal(ce.poincare([crawler, crawler], v0).v_end, np.tile(ce.poincare(crawler, v0).v_end, 2))
+
+
+@given(crawlers(monotone_only=True))
+def test_the_attractor_holds_at_its_probes_whether_or_not_the_search_ran_them(crawler):
+    """g = Phi - id evaluated half a width beyond each edge says what the certified search decided: below alpha
+    the map pushes up, above beta down (beyond the noise tolerance). The search runs a probe only where no
+    Newton point it evaluated already bounds that side (Phi is non-decreasing); this evaluates both."""
+    lc = ce.limit_cycle(crawler)
+    sampled = crawler.sample()  # what the search solved (a kink may add a node: n_steps is then 257)
+    assert lc.converged
+    assume(lc.message.startswith(("certified by probes", "edges searched")) and lc.n_steps == sampled.n_steps)
+    tol = ce.Tolerances()
+    scale = float(sampled.velocity_scale[0])
+    eps, noise = 0.5 * tol.width * scale, tol.noise * scale
+    v = np.array([lc.alpha - eps, lc.beta + eps])
+    g = ce.poincare(sampled, v).v_end - v
+    assert g[0] > noise and g[1] < -noise
+
+
+def test_a_sticking_gait_from_rest_costs_three_maps_and_a_family_both_probes():
+    """From rest, a gait whose contacts stick lands on its cycle in one period (Phi' = 0): the search evaluates
+    Phi there, at the cycle (a share of a period, joined to the recorded motion where the contacts stick), and
+    at one probe, the start itself bounding the other side. ex:dry's family [-a, a] holds the start, so
+    neither side is bounded and both probes run before both edges are searched."""
+    lc = ce.limit_cycle(ex.default_crawler())
+    assert lc.unique and lc.derivative == 0.0 and lc.alpha != 0.0 and lc.periods == 3
+    family = ce.limit_cycle(ex.ex_dry(1.0, 1.0))
+    assert not family.unique and family.message.startswith("edges searched")
+    assert (family.alpha, family.beta) == pytest.approx((-1.0, 1.0), abs=1e-6)
 
 
 @pytest.mark.xfail(

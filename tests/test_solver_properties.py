@@ -83,6 +83,30 @@ def test_ex_incomp_is_incompetent_and_unique_at_any_viscosity(log_c, seed):
     assert abs(lc.average_velocity) <= 1e-13 + 1e-13 / one_minus_kappa
 
 
+@settings(max_examples=12, deadline=None)
+@given(a=st.floats(0.3, 3.0), period=st.floats(0.05, 1.0), start=st.floats(1.5, 15.0), below=st.booleans())
+def test_a_family_is_found_whole_from_any_start_beside_it(a, period, start, below):
+    """ex:dry's family [-a, a] searched from a start far beside it, in wide bounds: the Newton steps slide
+    (Phi' = 1) and bisect into the family's inside, where a probe must be run, as no evaluated point bounds
+    the map there (it bounds a side only where its image lies beyond the probe); a probe skipped on the
+    evaluated points alone made the root inside the family its whole attractor."""
+    s = ex.ex_dry(a, period).sample(256)
+    tol = ce.Tolerances()
+    scale = s.velocity_scale
+    search = K.Searches(
+        v_start=np.array([-start * a if below else start * a]),
+        v_lo=np.array([-20.0 * a]),
+        v_hi=np.array([20.0 * a]),
+        v_tol=tol.residual * scale,
+        g_tol=tol.noise * scale,
+        width_tol=tol.width * scale,
+        max_periods=int(tol.max_periods),
+    )
+    out = K.monotone_attractor_batch(search, s.raw())
+    assert out.status[0] == K.STATUS_OK
+    assert (out.alpha[0], out.beta[0]) == pytest.approx((-a, a), abs=float(tol.width * scale[0]))
+
+
 def test_a_map_that_barely_contracts_says_its_window_is_round_off():
     """Dry friction at a tiny period (shape rates 1e3 times the friction's reach per period): the map contracts by
     ~1e-7 per period, below what double precision resolves to the width tolerance. The verdict stays 'not
