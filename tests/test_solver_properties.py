@@ -77,10 +77,14 @@ def test_ex_incomp_is_incompetent_and_unique_at_any_viscosity(log_c, seed):
     rng = np.random.default_rng(seed)
     masses = tuple(rng.uniform(0.2, 1.0, 3))
     coefficients = tuple(10.0**log_c * rng.uniform(0.5, 2.0, 3))
-    lc = ce.limit_cycle(ex.ex_incomp(masses=masses, coefficients=coefficients))
+    crawler = ex.ex_incomp(masses=masses, coefficients=coefficients)
+    lc = ce.limit_cycle(crawler)
     assert lc.unique and lc.converged and lc.alpha == lc.beta
     one_minus_kappa = -np.expm1(-sum(coefficients) / sum(masses))
-    assert abs(lc.average_velocity) <= 1e-13 + 1e-13 / one_minus_kappa
+    # |g| below the noise tolerance (of the velocity scale) is round-off: a fixed point that far off it is
+    # noise / (1 - kappa) away (1e-13 absolute instead failed at log_c -4.75: |g(0)| = 0.8 noise, 5.3e-7 m/s)
+    noise = ce.Tolerances().noise * float(crawler.sample().velocity_scale[0])
+    assert abs(lc.average_velocity) <= 1e-13 + noise / one_minus_kappa
 
 
 @settings(max_examples=12, deadline=None)
