@@ -11,7 +11,6 @@ from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 import crawler_env as ce
-from crawler_env import examples as ex
 from crawler_env.gaits import DiscreteGaitSpace
 from crawler_env.schedules import as_schedule
 
@@ -152,18 +151,6 @@ def test_the_attractor_holds_at_its_probes_whether_or_not_the_search_ran_them(cr
     v = np.array([lc.alpha - eps, lc.beta + eps])
     g = ce.poincare(sampled, v).v_end - v
     assert g[0] > noise and g[1] < -noise
-
-
-def test_a_sticking_gait_from_rest_costs_three_maps_and_a_family_both_probes():
-    """From rest, a gait whose contacts stick lands on its cycle in one period (Phi' = 0): the search evaluates
-    Phi there, at the cycle (a share of a period, joined to the recorded motion where the contacts stick), and
-    at one probe, the start itself bounding the other side. ex:dry's family [-a, a] holds the start, so
-    neither side is bounded and both probes run before both edges are searched."""
-    lc = ce.limit_cycle(ex.default_crawler())
-    assert lc.unique and lc.derivative == 0.0 and lc.alpha != 0.0 and lc.periods == 3
-    family = ce.limit_cycle(ex.ex_dry(1.0, 1.0))
-    assert not family.unique and family.message.startswith("edges searched")
-    assert (family.alpha, family.beta) == pytest.approx((-1.0, 1.0), abs=1e-6)
 
 
 @pytest.mark.xfail(

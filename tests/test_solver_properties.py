@@ -87,6 +87,18 @@ def test_ex_incomp_is_incompetent_and_unique_at_any_viscosity(log_c, seed):
     assert abs(lc.average_velocity) <= 1e-13 + noise / one_minus_kappa
 
 
+def test_a_sticking_gait_from_rest_costs_three_maps_and_a_family_both_probes():
+    """From rest, a gait whose contacts stick lands on its cycle in one period (Phi' = 0): the search evaluates
+    Phi there, at the cycle (a share of a period, joined to the recorded motion where the contacts stick), and
+    at one probe, the start itself bounding the other side. ex:dry's family [-a, a] holds the start, so
+    neither side is bounded and both probes run before both edges are searched."""
+    lc = ce.limit_cycle(ex.default_crawler())
+    assert lc.unique and lc.derivative == 0.0 and lc.alpha != 0.0 and lc.periods == 3
+    family = ce.limit_cycle(ex.ex_dry(1.0, 1.0))
+    assert not family.unique and family.message.startswith("edges searched")
+    assert (family.alpha, family.beta) == pytest.approx((-1.0, 1.0), abs=1e-6)
+
+
 @settings(max_examples=12, deadline=None)
 @given(a=st.floats(0.3, 3.0), period=st.floats(0.05, 1.0), start=st.floats(1.5, 15.0), below=st.booleans())
 def test_a_family_is_found_whole_from_any_start_beside_it(a, period, start, below):
