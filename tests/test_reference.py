@@ -103,19 +103,43 @@ def chains(draw):
 def _agrees(crawler, ref: Reference, lc: ce.LimitCycle) -> None:
     """The solver's map at 4096 steps against the reference from the cycles' ends and from the dissipation bounds
     (each pair with its own error scale: a fast transient from a far bound must not loosen the cycles' check),
-    and the edge cycles are the reference's too: back at their start after a period, at their averages."""
+    and the edge cycles are the reference's too: back at their start after a period, at their averages.
+
+    The cycles are compared up to what the reference's period does when its start moves by the error of the
+    starts (``_start_spread``): where the motion within the period is unstable, a perturbation grows, and
+    neither the solver's start nor the reference's own error at a stick decides the period's displacement."""
     lo, hi = lc.bounds
     for starts in ([lc.alpha, lc.beta], [lo, hi]):
         fine = ce.poincare(crawler, starts, n_steps=4096)
         run = ref.run(starts)
         tol = SLACK * run.error + 1e-12
-        np.testing.assert_allclose(run.v_end[:, 0], fine.v_end, rtol=0, atol=tol)
-        np.testing.assert_allclose(run.displacement, fine.displacement, rtol=0, atol=crawler.period * tol)
+        spread_v, spread_x = _start_spread(crawler, ref, lc, run) if starts[0] == lc.alpha else (0.0, 0.0)
+        np.testing.assert_allclose(run.v_end[:, 0], fine.v_end, rtol=0, atol=tol + spread_v)
+        np.testing.assert_allclose(run.displacement, fine.displacement, rtol=0, atol=crawler.period * tol + spread_x)
         if starts[0] == lc.alpha:
             edges = [min(lc.cycles, key=lambda c: c.v0), max(lc.cycles, key=lambda c: c.v0)]
-            np.testing.assert_allclose(run.v_end[:, 0], starts, rtol=0, atol=tol)
+            np.testing.assert_allclose(run.v_end[:, 0], starts, rtol=0, atol=tol + spread_v)
             averages = [c.average_velocity for c in edges]
-            np.testing.assert_allclose(run.displacement / crawler.period, averages, rtol=0, atol=tol)
+            np.testing.assert_allclose(run.displacement / crawler.period, averages, rtol=0, atol=tol + spread_x / crawler.period)
+
+
+def _start_spread(crawler, ref: Reference, lc: ce.LimitCycle, run) -> tuple[float, float]:
+    """How far the reference's period end (m/s) and displacement (m) from ``lc``'s edges (``run``) move when each
+    start moves either way by the error of the starts: what the solver knows of them (Newton stops at ``|Phi(v) -
+    v| <= residual * scale``, a distance of that over ``1 - Phi'``, plus the edge's change at 4096 steps) and the
+    reference's own error at an event (``Run.step_change``: a first-order stick leaves the velocity that far off,
+    and the motion after it carries that on). Near 0 where the period is well conditioned; on a symmetric chain
+    with a Stribeck law's falling branch, whose cycle rests at 0 while a motion 1e-11 m/s beside it grows 1e5-fold
+    before the contacts stick again, it is the period's whole displacement."""
+    scale = float(crawler.sample().velocity_scale[0])
+    fine = ce.limit_cycle(crawler, 4096)
+    known = ce.Tolerances().residual * scale / (1.0 - min(lc.derivative, 0.999)) + run.step_change
+    edges = np.array([lc.alpha, lc.beta])
+    delta = np.abs(edges - [fine.alpha, fine.beta]) + known if fine.converged else np.full(2, known)
+    beside = ref.run(np.concatenate([edges - delta, edges + delta]))
+    v = np.stack([run.v_end[:, 0], *np.split(beside.v_end[:, 0], 2)])
+    x = np.stack([run.displacement, *np.split(beside.displacement, 2)])
+    return float(np.max(v.max(axis=0) - v.min(axis=0))), float(np.max(x.max(axis=0) - x.min(axis=0)))
 
 
 @given(chains())

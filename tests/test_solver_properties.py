@@ -2,7 +2,7 @@
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 import crawler_env as ce
@@ -73,7 +73,7 @@ def test_any_viscous_part_however_weak_makes_the_gait_unique_th_dstrict(log_c, a
 def test_ex_incomp_is_incompetent_and_unique_at_any_viscosity(log_c, seed):
     """ex:incomp (isotropic viscous: average velocity exactly 0 for any shape and coefficients) at any scale of
     its coefficients: the map contracts by exp(-sum c T / M) however weakly, so the cycle is unique; the
-    average velocity is 0 to the round-off the contraction leaves (noise / (1 - kappa))."""
+    average velocity is 0 to what Newton's stop leaves (residual / (1 - kappa): ``Tolerances.residual``)."""
     rng = np.random.default_rng(seed)
     masses = tuple(rng.uniform(0.2, 1.0, 3))
     coefficients = tuple(10.0**log_c * rng.uniform(0.5, 2.0, 3))
@@ -81,10 +81,11 @@ def test_ex_incomp_is_incompetent_and_unique_at_any_viscosity(log_c, seed):
     lc = ce.limit_cycle(crawler)
     assert lc.unique and lc.converged and lc.alpha == lc.beta
     one_minus_kappa = -np.expm1(-sum(coefficients) / sum(masses))
-    # |g| below the noise tolerance (of the velocity scale) is round-off: a fixed point that far off it is
-    # noise / (1 - kappa) away (1e-13 absolute instead failed at log_c -4.75: |g(0)| = 0.8 noise, 5.3e-7 m/s)
-    noise = ce.Tolerances().noise * float(crawler.sample().velocity_scale[0])
-    assert abs(lc.average_velocity) <= 1e-13 + noise / one_minus_kappa
+    # Newton accepts |g| <= residual (of the velocity scale): a point that far off the fixed point is up to
+    # residual / (1 - kappa) away, and so is the average over the period from it (log_c -4, seed 102: rest
+    # accepted at |g(0)| = 8 noise, the cycle 9.9e-7 m/s beside it; the noise tolerance alone was too tight)
+    residual = ce.Tolerances().residual * float(crawler.sample().velocity_scale[0])
+    assert abs(lc.average_velocity) <= 1e-13 + residual / one_minus_kappa
 
 
 def test_a_sticking_gait_from_rest_costs_three_maps_and_a_family_both_probes():
@@ -190,3 +191,63 @@ def test_tied_contacts_are_merged_in_the_stable_order_of_their_offsets(offsets):
     w0 = np.asarray(offsets, dtype=float) * 0.25
     table[1, K._CW * np.arange(P) + K._W0] = w0
     np.testing.assert_array_equal(K._stable_order(table, 1, P), np.argsort(w0, kind="stable"))
+
+
+def _linearised_growth(law: ce.FrictionLaw, mass: float, amplitude: float, period: float) -> tuple[float, float]:
+    """``int_0^{T/4} exp(int_0^t lambda) dt`` and ``max exp(int_0^t lambda)`` for the symmetric chain of
+    ``test_sliding_of_a_symmetric_stribeck_chain_follows_its_linearisation``, in closed form: each contact's slip
+    offset is ``+-|w(t)|``, ``|w| = (A w / 2) cos(w t)`` falling to 0 at ``T / 4``, and near ``v = 0`` (the slips
+    opposite, the dry parts cancelling) ``M v' = lambda M v`` with ``lambda = 2 (psi'(|w|) - c) / M``: constant
+    between the times ``|w|`` crosses the table's knots, where ``psi`` is linear."""
+    omega = 2 * np.pi / period
+    u, psi = np.asarray(law.psi.u), np.asarray(law.psi.values)
+    peak = 0.5 * amplitude * omega
+    knots = np.concatenate([[peak], u[(u > 0) & (u < peak)][::-1], [0.0]])  # |w| falls through them
+    times = np.arccos(np.clip(knots / peak, -1.0, 1.0)) / omega
+    total, grown, log_growth = 0.0, 1.0, 0.0
+    c = float(law.c_plus(0.0))
+    for j in range(knots.size - 1):
+        mid = 0.5 * (knots[j] + knots[j + 1])
+        k = np.searchsorted(u, mid) - 1
+        slope = (psi[k + 1] - psi[k]) / (u[k + 1] - u[k]) if 0 <= k < u.size - 1 else 0.0
+        rate = 2.0 * (slope - c) / (2.0 * mass)
+        dt = times[j + 1] - times[j]
+        total += np.exp(log_growth) * (np.expm1(rate * dt) / rate if rate != 0.0 else dt)
+        log_growth += rate * dt
+        grown = max(grown, np.exp(log_growth))
+    return total, grown
+
+
+@given(
+    mass=st.floats(0.1, 1.0),
+    amplitude=st.floats(0.005, 0.03),
+    period=st.floats(0.5, 2.0),
+    log_vs=st.floats(-2.5, -1.0),
+    drop=st.floats(0.1, 0.9),
+    log_c=st.floats(-2.0, 0.5),
+)
+def test_sliding_of_a_symmetric_stribeck_chain_follows_its_linearisation(mass, amplitude, period, log_vs, drop, log_c):
+    """Two equal masses with one Stribeck law, stroking symmetrically: at rest the cycle, and between the
+    reversals, where the slips are opposite and the dry parts cancel, a motion beside it grows or decays as
+    ``exp(int 2 (psi'(|w|) - c) / M dt)`` (unstable where the friction falls faster than the viscous part rises:
+    the first-order reference cannot follow it, ``test_reference._start_spread``). From the period's start at the
+    fastest stroke to the first reversal the displacement's odd part over ``v0`` is the integral of that growth,
+    which the solver must give (after the reversal a contact's stick rests every nearby motion again, up to the
+    sampling's error: 1.5 % of the velocity at 4096 steps, 2e-4 at 16384)."""
+    weight = mass * ce.GRAVITY
+    law = ce.stribeck(weight, (1.0 - drop) * weight, 10.0**log_vs, c=weight * 10.0**log_c)
+    total, grown = _linearised_growth(law, mass, amplitude, period)
+    assume(grown < 1e5)  # beyond, a motion this far inside the linear regime is lost in the slips' round-off
+    crawler = ce.DiscreteCrawler(
+        masses=(mass, mass),
+        friction=law,
+        period=period,
+        positions=[0.0, ce.Fourier(period, 0.05, cos=(0.0,), sin=(-amplitude,))],
+    )
+    # linear: the motion stays within 1e-5 of the Stribeck speed (the sticks just before the reversal, where the
+    # motion outruns the slowing stroke, take a share of that order: 1.06e-3 of the growth at 1e-3)
+    v0 = 1e-5 * 10.0**log_vs / grown
+    up, down = (ce.simulate(crawler, v, 1, n_steps=4096) for v in (v0, -v0))
+    quarter = np.searchsorted(up.t, 0.25 * period)
+    assert up.t[quarter] == pytest.approx(0.25 * period, rel=1e-12)
+    assert (up.position[quarter] - down.position[quarter]) / (2 * v0) == pytest.approx(total, rel=1e-3)
