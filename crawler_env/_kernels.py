@@ -1916,6 +1916,17 @@ def _search_edge(lo, hi, want_low, search, gait, rec):
     return hi if want_low else lo, used, STATUS_OK
 
 
+@njit(cache=True, inline="always", error_model="numpy")
+def _settled(gv, d, bracket, search):
+    """A residual ``|g| <= v_tol`` is also close to the fixed point: ``|g| / (1 - Phi')`` within ``v_tol`` (a
+    weakly contracting map leaves a point with a small residual far from it, up to ``v_tol / (1 - Phi')``), or
+    ``|g|`` within the noise tolerance (round-off: no step gets closer), or the bracket within ``2 v_tol``, or
+    ``Phi' >= 1`` (no contraction to measure the distance by)."""
+    if d >= 1.0 or abs(gv) <= search.g_tol or bracket <= 2.0 * search.v_tol:
+        return True
+    return abs(gv) <= search.v_tol * (1.0 - d)
+
+
 @njit(cache=True, error_model="numpy")
 def _fixed_point(v_start, lo, hi, search, gait, rec):
     """Safeguarded Newton on g = Phi - id inside [lo, hi] from v_start: a ``FixedPoint`` (the root or NaN,
@@ -1929,7 +1940,7 @@ def _fixed_point(v_start, lo, hi, search, gait, rec):
         if st != STATUS_OK:
             return FixedPoint(np.nan, np.nan, np.nan, np.inf, lo, hi, phi_lo, phi_hi, used, st)
         gv = vT - v
-        if abs(gv) <= search.v_tol:
+        if abs(gv) <= search.v_tol and _settled(gv, d, hi - lo, search):
             return FixedPoint(v, dx, d, abs(gv), lo, hi, phi_lo, phi_hi, used, STATUS_OK)
         if gv > 0:
             if v >= lo:

@@ -53,9 +53,9 @@ class Tolerances:
     """Tolerances relative to the gait's velocity scale ``max |w|``.
 
     Attributes:
-        residual: fixed-point residual ``|Phi(v) - v|`` accepted by Newton (a residual, not a distance: where
-            the map contracts weakly, ``Phi' -> 1``, the point accepted may lie up to ``residual / (1 - Phi')``
-            from the fixed point, and the cycle's average velocity as far from its own).
+        residual: Newton's stop: ``|g| = |Phi(v) - v|`` at most this, and the point this close to the fixed
+            point, ``|g| / (1 - Phi') <= residual``, unless ``|g|`` is within ``noise`` (round-off: no step gets
+            closer; then up to ``noise / (1 - Phi')`` away), the bracket is within twice it, or ``Phi' >= 1``.
         noise: ``|g|`` below this counts as 0 (round-off of one period).
         width: attractor width below which the gait is unique.
         max_periods: bound on simulated periods per search (reported, never exceeded).

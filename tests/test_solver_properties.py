@@ -73,7 +73,8 @@ def test_any_viscous_part_however_weak_makes_the_gait_unique_th_dstrict(log_c, a
 def test_ex_incomp_is_incompetent_and_unique_at_any_viscosity(log_c, seed):
     """ex:incomp (isotropic viscous: average velocity exactly 0 for any shape and coefficients) at any scale of
     its coefficients: the map contracts by exp(-sum c T / M) however weakly, so the cycle is unique; the
-    average velocity is 0 to what Newton's stop leaves (residual / (1 - kappa): ``Tolerances.residual``)."""
+    average velocity is 0 to the distance Newton's stop leaves (``Tolerances.residual``: the noise over
+    1 - kappa, or twice the residual)."""
     rng = np.random.default_rng(seed)
     masses = tuple(rng.uniform(0.2, 1.0, 3))
     coefficients = tuple(10.0**log_c * rng.uniform(0.5, 2.0, 3))
@@ -81,11 +82,13 @@ def test_ex_incomp_is_incompetent_and_unique_at_any_viscosity(log_c, seed):
     lc = ce.limit_cycle(crawler)
     assert lc.unique and lc.converged and lc.alpha == lc.beta
     one_minus_kappa = -np.expm1(-sum(coefficients) / sum(masses))
-    # Newton accepts |g| <= residual (of the velocity scale): a point that far off the fixed point is up to
-    # residual / (1 - kappa) away, and so is the average over the period from it (log_c -4, seed 102: rest
-    # accepted at |g(0)| = 8 noise, the cycle 9.9e-7 m/s beside it; the noise tolerance alone was too tight)
-    residual = ce.Tolerances().residual * float(crawler.sample().velocity_scale[0])
-    assert abs(lc.average_velocity) <= 1e-13 + residual / one_minus_kappa
+    # Newton stops within a distance of the fixed point, |g| / (1 - Phi') <= residual, unless |g| is round-off
+    # (below the noise tolerance: then noise / (1 - kappa) away); so is the average over the period from it.
+    # With a stop on |g| <= residual alone, log_c -4, seed 102 accepted rest at |g(0)| = 8 noise, 9.9e-7 m/s
+    # beside the cycle, which this bound (1.2e-7 m/s there) refuses
+    tol = ce.Tolerances()
+    scale = float(crawler.sample().velocity_scale[0])
+    assert abs(lc.average_velocity) <= 1e-13 + tol.noise * scale / one_minus_kappa + 2 * tol.residual * scale
 
 
 def test_a_sticking_gait_from_rest_costs_three_maps_and_a_family_both_probes():
