@@ -2,7 +2,7 @@
 
 import numpy as np
 import pytest
-from hypothesis import assume, given, settings
+from hypothesis import assume, example, given, settings
 from hypothesis import strategies as st
 
 import crawler_env as ce
@@ -70,6 +70,7 @@ def test_any_viscous_part_however_weak_makes_the_gait_unique_th_dstrict(log_c, a
 
 @settings(max_examples=12)
 @given(log_c=st.floats(-10.0, 0.0), seed=st.integers(0, 2**16))
+@example(log_c=-4.0, seed=102)  # the explore profile's: rest accepted 9.9e-7 m/s beside the cycle
 def test_ex_incomp_is_incompetent_and_unique_at_any_viscosity(log_c, seed):
     """ex:incomp (isotropic viscous: average velocity exactly 0 for any shape and coefficients) at any scale of
     its coefficients: the map contracts by exp(-sum c T / M) however weakly, so the cycle is unique; the
