@@ -2,7 +2,8 @@
 
 The reference shares no code, table or event logic with the kernels; it is first order, so every
 comparison allows a few times its own error scale (``Run.error``: a step's largest change of velocity plus
-the change of the results on steps twice as long).
+the change of the results on steps twice as long), and a cycle's period what the reference's own period does
+when its start moves by the error of the starts (``_start_spread``: large only where the motion is unstable).
 ``HYPOTHESIS_PROFILE=explore python -m pytest tests/test_reference.py`` searches further than CI's profile.
 """
 
