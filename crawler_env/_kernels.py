@@ -1918,10 +1918,13 @@ def _search_edge(lo, hi, want_low, search, gait, rec):
 
 @njit(cache=True, inline="always", error_model="numpy")
 def _settled(gv, d, bracket, search):
-    """A residual ``|g| <= v_tol`` is also close to the fixed point: ``|g| / (1 - Phi')`` within ``v_tol`` (a
-    weakly contracting map leaves a point with a small residual far from it, up to ``v_tol / (1 - Phi')``), or
-    ``|g|`` within the noise tolerance (round-off: no step gets closer), or the bracket within ``2 v_tol``, or
-    ``Phi' >= 1`` (no contraction to measure the distance by)."""
+    """Newton's stop at a point with ``g = gv``, ``Phi' = d``: the residual ``|g| <= v_tol`` and the point close
+    to the fixed point too: ``|g| / (1 - Phi')`` within ``v_tol`` (a weakly contracting map leaves a point with
+    a small residual far from it, up to ``v_tol / (1 - Phi')``), or ``|g|`` within the noise tolerance
+    (round-off: no step gets closer), or the bracket within ``2 v_tol``, or ``Phi' >= 1`` (no contraction to
+    measure the distance by)."""
+    if abs(gv) > search.v_tol:
+        return False
     if d >= 1.0 or abs(gv) <= search.g_tol or bracket <= 2.0 * search.v_tol:
         return True
     return abs(gv) <= search.v_tol * (1.0 - d)
@@ -1940,7 +1943,7 @@ def _fixed_point(v_start, lo, hi, search, gait, rec):
         if st != STATUS_OK:
             return FixedPoint(np.nan, np.nan, np.nan, np.inf, lo, hi, phi_lo, phi_hi, used, st)
         gv = vT - v
-        if abs(gv) <= search.v_tol and _settled(gv, d, hi - lo, search):
+        if _settled(gv, d, hi - lo, search):
             return FixedPoint(v, dx, d, abs(gv), lo, hi, phi_lo, phi_hi, used, STATUS_OK)
         if gv > 0:
             if v >= lo:

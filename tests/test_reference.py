@@ -126,12 +126,12 @@ def _agrees(crawler, ref: Reference, lc: ce.LimitCycle) -> None:
 
 def _start_spread(crawler, ref: Reference, lc: ce.LimitCycle, run) -> tuple[float, float]:
     """How far the reference's period end (m/s) and displacement (m) from ``lc``'s edges (``run``) move when each
-    start moves either way by the error of the starts: what the solver knows of them (Newton stops at ``|Phi(v) -
-    v| <= residual * scale``, a distance of that over ``1 - Phi'``, plus the edge's change at 4096 steps) and the
-    reference's own error at an event (``Run.step_change``: a first-order stick leaves the velocity that far off,
-    and the motion after it carries that on). Near 0 where the period is well conditioned; on a symmetric chain
-    with a Stribeck law's falling branch, whose cycle rests at 0 while a motion 1e-11 m/s beside it grows 1e5-fold
-    before the contacts stick again, it is the period's whole displacement."""
+    start moves either way by the error of the starts: what the solver knows of them (``residual * scale / (1 -
+    Phi')``, the order of the distance Newton's stop leaves, ``Tolerances.residual``, plus the edge's change at
+    4096 steps) and the reference's own error at an event (``Run.step_change``: a first-order stick leaves the
+    velocity that far off, and the motion after it carries that on). Near 0 where the period is well conditioned;
+    on a symmetric chain with a Stribeck law's falling branch, whose cycle rests at 0 while a motion 1e-11 m/s
+    beside it grows 1e5-fold before the contacts stick again, it is the period's whole displacement."""
     scale = float(crawler.sample().velocity_scale[0])
     fine = ce.limit_cycle(crawler, 4096)
     known = ce.Tolerances().residual * scale / (1.0 - min(lc.derivative, 0.999)) + run.step_change
