@@ -3,10 +3,12 @@
     python train.py                      # default: PPO on crawler_env/DiscreteGait-v0, a few minutes
     python train.py --algo cma --timesteps 4096 --out runs/cma
     python train.py --env-kwargs '{"slope_range": [0, 0.05]}' --out runs/slope
+    python train.py --env-kwargs '{"slope_range": [0, 0.2]}' --gait-library 32 --out runs/library
     python train.py sweep --grid '{"seed": [0, 1, 2, 3]}' --out runs/sweep   # on Ray Tune (train.py sweep -h)
 
 Writes into --out: model.zip (model.npy for cma/random), metrics.json, gait.json, report.png, gait.gif,
-curve.json, checkpoints/ (with manifest.json) and tensorboard/; prints a summary table.
+curve.json, checkpoints/ (with manifest.json), tensorboard/ and, with --gait-library, gait_library.json;
+prints a summary table.
 """
 
 from __future__ import annotations
@@ -46,6 +48,19 @@ def summary(metrics: dict) -> str:
                 f"where the blind gait is not the optimum: {ctx['beats_blind_elsewhere']}"
             ]
             if (ctx := metrics.get("contextual"))
+            else []
+        ),
+        *(
+            [
+                f"gait library: {lib['evaluations'] // lib['budget']} gaits, CMA-ES {lib['budget']} evaluations each at "
+                f"training contexts ({lib['seconds']:.1f} s of the training time)"
+            ]
+            if (lib := metrics.get("gait_library"))
+            else []
+        ),
+        *(
+            ["(on terrains, --gait-library 32 has PPO choose among gaits CMA-ES optimised at training contexts: README)"]
+            if metrics.get("contextual") and not metrics.get("gait_library") and metrics["options"]["algo"] == "ppo"
             else []
         ),
         f"training time: {metrics['timings']['train_seconds']:.1f} s",

@@ -4,6 +4,7 @@ evaluation and the convergence check. The only layer (with ``train.py``) that im
 from .baselines import CMAESBaseline, RandomSearchBaseline
 from .convergence import ConvergenceCheck, convergence_check
 from .evaluation import GaitReport, evaluate_gait
+from .gait_library import GaitLibrary, LibraryPolicy, build_library
 from .hyperparams import ALGORITHMS, HYPERPARAMS, hyperparams_for
 from .vec_env import NativeVecEnv, make_sb3_env
 
@@ -14,6 +15,9 @@ __all__ = [
     "convergence_check",
     "GaitReport",
     "evaluate_gait",
+    "GaitLibrary",
+    "LibraryPolicy",
+    "build_library",
     "ALGORITHMS",
     "HYPERPARAMS",
     "hyperparams_for",

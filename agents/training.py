@@ -60,6 +60,14 @@ class TrainOptions:
         metadata={"help": "write TensorBoard logs into --out/tensorboard (when the tensorboard package is installed)"},
     )
     animation: bool = field(default=True, metadata={"help": "write gait.gif, an animation of the learned gait (needs pillow)"})
+    gait_library: int = field(
+        default=0,
+        metadata={
+            "help": "PPO picks, per observed context, one of this many gaits CMA-ES optimised at training contexts "
+            "(agents/gait_library.py; envs with context ranges); 0: PPO outputs the gait itself"
+        },
+    )
+    library_budget: int = field(default=4_096, metadata={"help": "CMA-ES evaluations per context of --gait-library"})
     context_budget: int = field(
         default=512,
         metadata={"help": "CMA-ES evaluations per held-out context (envs with context ranges; 0: no contextual evaluation)"},
@@ -95,7 +103,19 @@ class TrainOptions:
             raise ValueError(f"--seed must be in [0, 2**31), got {self.seed}")
         if self.context_budget < 0:
             raise ValueError(f"--context-budget must be >= 0, got {self.context_budget}")
-        gym.make(self.env, **self.env_kwargs).close()  # bad env keywords raise here, naming the valid ones
+        if self.gait_library < 0 or self.library_budget < 1:
+            got = f"{self.gait_library}, {self.library_budget}"
+            raise ValueError(f"--gait-library must be >= 0 and --library-budget >= 1, got {got}")
+        env = gym.make(self.env, **self.env_kwargs)  # bad env keywords raise here, naming the valid ones
+        env.close()
+        if self.gait_library:
+            if self.algo != "ppo":
+                raise ValueError(f"--gait-library trains PPO over a discrete choice of gaits; --algo {self.algo} cannot")
+            if not env.unwrapped.task.ranges.randomised:
+                raise ValueError(
+                    "--gait-library needs context ranges with a width (e.g. --env-kwargs "
+                    "'{\"slope_range\": [0, 0.2]}'): with one context there is nothing to choose between"
+                )
 
 
 def parse_options(argv: list[str] | None = None, description: str | None = None, prog: str | None = None) -> TrainOptions:
@@ -124,8 +144,22 @@ def parse_options(argv: list[str] | None = None, description: str | None = None,
 METRICS_FORMAT = "crawler_env.metrics/1"
 """The ``format`` field of metrics.json; its schema is docs/outputs.md."""
 
+LIBRARY_FILE = "gait_library.json"
+"""A ``--gait-library`` run's library (``agents.gait_library.GaitLibrary``), written before training."""
+
 RUN_FILES = frozenset(
-    {"model.zip", "model.npy", "metrics.json", "gait.json", "report.png", "gait.gif", "curve.json", "checkpoints", "tensorboard"}
+    {
+        "model.zip",
+        "model.npy",
+        "metrics.json",
+        "gait.json",
+        "report.png",
+        "gait.gif",
+        "curve.json",
+        "checkpoints",
+        "tensorboard",
+        LIBRARY_FILE,
+    }
 )
 """What a run of train.py writes into its folder: the only entries ``--force`` may delete."""
 
@@ -184,8 +218,10 @@ def _discard_if_untrained(out: Path, existed: bool) -> None:
 class _Curve:
     """SB3 callback recording the deterministic gait's reward against timesteps and wall time."""
 
-    def __init__(self, opts: TrainOptions, start: list | None = None):
+    def __init__(self, opts: TrainOptions, start: list | None = None, library=None):
         from stable_baselines3.common.callbacks import BaseCallback
+
+        from .gait_library import LibraryPolicy
 
         self.base = BaseCallback
         outer = self
@@ -198,10 +234,11 @@ class _Curve:
             def _on_step(self) -> bool:
                 if self.num_timesteps - (outer.points[-1][0] if outer.points else 0) >= opts.eval_freq:
                     obs, _ = env.reset(seed=opts.seed)
+                    policy = self.model if library is None else LibraryPolicy(self.model, library)
                     if closed_loop:  # the policy's regime from rest, scored as a fixed gait is (per period)
-                        reward, velocity = closed_loop_from_rest(self.model, env.unwrapped.task, env.unwrapped.context)
+                        reward, velocity = closed_loop_from_rest(policy, env.unwrapped.task, env.unwrapped.context)
                     else:
-                        action, _ = self.model.predict(obs, deterministic=True)
+                        action, _ = policy.predict(obs, deterministic=True)
                         _, r, _, _, info = env.step(action)
                         reward, velocity = float(r), float(info["velocity"])
                     outer.points.append((int(self.num_timesteps), reward, time.perf_counter() - outer.t0))
@@ -285,6 +322,11 @@ def train_sb3(opts: TrainOptions, out: Path):
     torch.set_num_threads(1)
     cls = algorithm_class(opts.algo)
     venv = make_sb3_env(opts.env, opts.n_envs, opts.seed, opts.env_kwargs)
+    library = _library(opts, out) if opts.gait_library else None
+    if library is not None:
+        from .gait_library import LibraryVecEnv
+
+        venv = LibraryVecEnv(venv, library)
     manifest = CheckpointManifest(out / "checkpoints")
     state = json.loads((out / "curve.json").read_text()) if opts.resume and (out / "curve.json").exists() else []
     model = _load_checkpoint(cls, manifest, venv, opts.seed) if opts.resume else None
@@ -292,12 +334,13 @@ def train_sb3(opts: TrainOptions, out: Path):
         raise FileNotFoundError(f"--resume: no loadable checkpoint listed in {manifest.path}")
     tb = _tensorboard_dir(opts, out)
     if model is None:
-        kwargs = _with_observation_scaling(opts, sb3_kwargs(_hyperparams(opts, opts.algo), venv.action_space.shape[0]))
+        n_actions = venv.action_space.shape[0] if venv.action_space.shape else 1  # Discrete (a library): no action noise
+        kwargs = _with_observation_scaling(opts, sb3_kwargs(_hyperparams(opts, opts.algo), n_actions))
         model = cls("MlpPolicy", venv, seed=opts.seed, verbose=0, tensorboard_log=str(tb) if tb else None, **kwargs)
         state = []
     elif tb:
         model.tensorboard_log = str(tb)
-    curve = _Curve(opts, state)
+    curve = _Curve(opts, state, library)
     save_every = max(1, opts.checkpoint_freq // opts.n_envs)
 
     class Checkpoint(curve.base):
@@ -319,7 +362,31 @@ def train_sb3(opts: TrainOptions, out: Path):
             tb_log_name=opts.algo,
         )
     write_json(out / "curve.json", curve.points, indent=None)
+    if library is not None:
+        from .gait_library import LibraryPolicy
+
+        return LibraryPolicy(model, library), curve.points
     return model, curve.points
+
+
+def _library(opts: TrainOptions, out: Path):
+    """The run's gait library: built and written to ``out`` (before any training step), or on ``--resume``
+    the one written there, which must be of these options."""
+    from .gait_library import GaitLibrary, build_library
+
+    path = out / LIBRARY_FILE
+    if opts.resume and path.exists():
+        library = GaitLibrary.load(path)
+        if (library.size, library.budget, library.seed) != (opts.gait_library, opts.library_budget, opts.seed):
+            raise ValueError(
+                f"--resume: {path} holds {library.size} gaits of {library.budget} evaluations at seed {library.seed}, "
+                f"not --gait-library {opts.gait_library} --library-budget {opts.library_budget} --seed {opts.seed}"
+            )
+        return library
+    library = build_library(opts.env, opts.env_kwargs, opts.gait_library, opts.library_budget, opts.seed)
+    library.save(path)
+    log.info("gait library: %d gaits of %d CMA-ES evaluations each in %.1f s", library.size, library.budget, library.seconds)
+    return library
 
 
 def _hyperparams(opts: TrainOptions, algo: str) -> dict[str, Any]:
@@ -327,10 +394,11 @@ def _hyperparams(opts: TrainOptions, algo: str) -> dict[str, Any]:
     return hyperparams_for(opts.env, algo, opts.hyperparams if algo == opts.algo else None)
 
 
-def run_baseline(algo: str, opts: TrainOptions):
+def run_baseline(algo: str, opts: TrainOptions, evaluations: int | None = None):
+    """Baseline ``algo`` on the run's env with ``evaluations`` gait evaluations (default ``opts.timesteps``)."""
     kwargs = _hyperparams(opts, algo)
     cls = algorithm_class(algo)
-    return cls(opts.env, opts.env_kwargs, opts.seed, **kwargs).learn(opts.timesteps)
+    return cls(opts.env, opts.env_kwargs, opts.seed, **kwargs).learn(opts.timesteps if evaluations is None else evaluations)
 
 
 def train(opts: TrainOptions) -> dict[str, Any]:
@@ -358,13 +426,17 @@ def train(opts: TrainOptions) -> dict[str, Any]:
     learned = evaluate_gait(policy, opts.env, opts.env_kwargs, opts.seed)
     baselines: dict[str, Any] = {}
     if opts.baselines and opts.algo in SB3_ALGOS:
+        library = getattr(policy, "library", None)
+        # equal evaluations: a library's CMA-ES runs count with PPO's steps
+        evaluations = opts.timesteps + (library.evaluations if library is not None else 0)
         for name in ("cma", "random"):
             tb = time.perf_counter()
-            b = run_baseline(name, opts)
+            b = run_baseline(name, opts, evaluations)
             rep = evaluate_gait(b, opts.env, opts.env_kwargs, opts.seed)
             baselines[name] = {
                 "guaranteed_velocity": rep.guaranteed_velocity,
                 "reward": rep.reward,
+                "evaluations": evaluations,
                 "seconds": time.perf_counter() - tb,
                 "curve": b.curve,
             }
@@ -377,6 +449,8 @@ def train(opts: TrainOptions) -> dict[str, Any]:
         contextual = contextual_evaluation(policy, opts.env, opts.env_kwargs, opts.context_budget, seed=opts.seed)
     metrics = _metrics(opts, learned, baselines, curve, train_seconds, env.task.space.velocity_unit)
     metrics["contextual"] = contextual.to_dict() if contextual else None
+    library = getattr(policy, "library", None)
+    metrics["gait_library"] = None if library is None else {**library.to_dict(), "evaluations": library.evaluations}
     _write_outputs(out, opts, env, policy, learned, curve, baselines, contextual, metrics)
     return metrics
 
@@ -390,7 +464,8 @@ def _write_outputs(out: Path, opts, env, policy, learned: GaitReport, curve, bas
     files = ["metrics.json", "gait.json", "report.png", "model.zip" if opts.algo in SB3_ALGOS else "model.npy"]
     files += ["gait.gif"] if opts.animation and importlib.util.find_spec("PIL") else []
     logs = ["tensorboard"] if _tensorboard_dir(opts, out) is not None else []  # written last, by _log_summary
-    metrics["files"] = sorted(set(files + logs + [f for f in ("curve.json", "checkpoints", "tensorboard") if (out / f).exists()]))
+    kept = [f for f in ("curve.json", "checkpoints", "tensorboard", LIBRARY_FILE) if (out / f).exists()]
+    metrics["files"] = sorted(set(files + logs + kept))
     with contextlib.ExitStack() as stack:
         tmp = {name: stack.enter_context(atomic_path(out / name)) for name in files}
         if opts.algo in SB3_ALGOS:
@@ -432,6 +507,8 @@ def _metrics(opts: TrainOptions, learned: GaitReport, baselines: dict, curve, se
     import torch
 
     cma = baselines.get("cma", {}).get("guaranteed_velocity")
+    if cma is not None and not cma > 0.0:  # a fraction of a gait that does not advance says nothing (and flips sign)
+        cma = None
     return {
         "format": METRICS_FORMAT,
         "units": {

@@ -4,6 +4,8 @@
     python benchmarks/bench_agents.py --env crawler_env/ContinuousGait-v0 --algos ppo
     python benchmarks/bench_agents.py --algos ppo --timesteps 262144 --no-baselines \
         --env-kwargs '{"slope_range": [0, 0.2], "friction_scale_range": [0.7, 1.3]}' --context-budget 4096
+    python benchmarks/bench_agents.py --algos ppo --no-baselines --gait-library 32 \
+        --env-kwargs '{"slope_range": [0, 0.2], "friction_scale_range": [0.7, 1.3]}' --context-budget 4096
 
 Each RL run is ``train.py``'s pipeline (with its own CMA-ES and random-search runs at the same
 budget); prints the final guaranteed velocities, the fraction of CMA-ES, the convergence
@@ -30,6 +32,8 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     ap.add_argument("--algos", nargs="+", default=["ppo", "sac", "td3"])
     ap.add_argument("--n-envs", type=int, default=16)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--gait-library", type=int, default=0, help="PPO picks among this many CMA-ES gaits (train.py's)")
+    ap.add_argument("--library-budget", type=int, default=4_096)
     ap.add_argument("--out", default="runs/bench_agents")
     return ap.parse_args(argv)
 
@@ -50,6 +54,8 @@ def run_algo(args: argparse.Namespace, algo: str, rows: list, curves: dict) -> N
         progress_bar=False,
         eval_freq=max(256, args.timesteps // 16),
         baselines=args.baselines and algo == args.algos[0],
+        gait_library=args.gait_library if algo == "ppo" else 0,
+        library_budget=args.library_budget,
     )
     m = train(opts)
     if m["contextual"]:

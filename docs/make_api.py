@@ -34,6 +34,7 @@ MODULES = [
     "agents.convergence",
     "agents.closed_loop",
     "agents.contexts",
+    "agents.gait_library",
     "agents.baselines",
     "agents.hyperparams",
     "agents.vec_env",

@@ -239,3 +239,19 @@ def test_zoo_style_linear_schedules_become_sb3_schedules():
     hp = hyperparams_for("crawler_env/DiscreteControl-v0", "ppo")
     model = PPO("MlpPolicy", env, **sb3_kwargs(hp, env.action_space.shape[0]))
     assert model.lr_schedule(1.0) == pytest.approx(3e-3) and model.lr_schedule(0.0) == 0.0
+
+
+@pytest.mark.parametrize(("cma", "fraction"), [(0.02, 0.5), (0.0, None), (-0.007, None), (None, None)])
+def test_fraction_of_cma_is_given_only_against_a_gait_that_advances(cma, fraction):
+    """On a drawn steep context CMA-ES's gait of the nominal one may slide back: a fraction of it is no figure."""
+    from types import SimpleNamespace
+
+    from agents.training import _metrics
+
+    check = SimpleNamespace(to_dict=dict, converges_regardless=True)
+    learned = SimpleNamespace(
+        guaranteed_velocity=0.01, velocity_range=(0.01, 0.01), reward=1.0, action=np.zeros(3), check=check, closed_loop=None
+    )
+    learned.converges_regardless = True
+    metrics = _metrics(TrainOptions(), learned, {} if cma is None else {"cma": {"guaranteed_velocity": cma}}, [], 1.0, 0.02)
+    assert metrics["fraction_of_cma"] == (None if fraction is None else pytest.approx(fraction))
