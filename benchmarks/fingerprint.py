@@ -10,6 +10,7 @@ both tiers for a kernel change: compiled (the default) and Python
 
     python benchmarks/fingerprint.py save /tmp/ref.npz      # on the tree before the change
     python benchmarks/fingerprint.py check /tmp/ref.npz     # on the tree after it: "N of N match"
+    python benchmarks/fingerprint.py check /tmp/ref.npz --only batch,evaluate,env,vec   # a subset
 """
 
 from __future__ import annotations
@@ -133,8 +134,9 @@ def items(fuzz: int, batch: int) -> Iterator[tuple[str, Callable[[], object]]]:
     yield from _env_items(seed=11)
 
 
-def compute(fuzz: int, batch: int) -> dict[str, str]:
-    return {name: fingerprint(thunk()) for name, thunk in items(fuzz, batch)}
+def compute(fuzz: int, batch: int, prefixes: tuple[str, ...] = ()) -> dict[str, str]:
+    """Fingerprints of ``items`` (those whose names start with one of ``prefixes``; all without)."""
+    return {name: fingerprint(thunk()) for name, thunk in items(fuzz, batch) if not prefixes or name.startswith(prefixes)}
 
 
 def main() -> None:
@@ -143,14 +145,17 @@ def main() -> None:
     ap.add_argument("path")
     ap.add_argument("--fuzz", type=int, default=60, help="random crawlers")
     ap.add_argument("--batch", type=int, default=256, help="gaits per gait-space batch")
+    ap.add_argument("--only", default="", help="comma-separated name prefixes to compute and check (e.g. batch,env)")
     args = ap.parse_args()
-    prints = compute(args.fuzz, args.batch)
+    prefixes = tuple(p for p in args.only.split(",") if p)
+    prints = compute(args.fuzz, args.batch, prefixes)
     if args.mode == "save":
         np.savez(args.path, names=np.array(list(prints)), digests=np.array(list(prints.values())))
         print(f"saved {len(prints)} fingerprints to {args.path}")
         return
     ref = np.load(args.path)
     saved = dict(zip(ref["names"].tolist(), ref["digests"].tolist()))
+    saved = {n: d for n, d in saved.items() if not prefixes or n.startswith(prefixes)}
     differ = [n for n in saved if prints.get(n) != saved[n]]
     for n in differ:
         print(f"differs: {n}")

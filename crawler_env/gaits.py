@@ -109,12 +109,16 @@ class _Waveform(NamedTuple):
         peak: the basis on the ``_PEAK_POINTS`` times a series' peak is taken at, transposed, (D, 512).
         knot: the knot before each time, (n,) (piecewise linear; (0,) otherwise).
         frac: where each time lies between that knot and the next, in [0, 1), (n,).
+        peak_on_grid: the grid's first 512 times are the peak times, bit for bit, and ``basis`` there is
+            ``peak`` (the links at the step ends of 512 equal steps, the default): the series' values on the
+            grid give its peak too, with no second pass over the peak grid.
     """
 
     basis: np.ndarray
     peak: np.ndarray
     knot: np.ndarray
     frac: np.ndarray
+    peak_on_grid: bool
 
 
 @functools.lru_cache(maxsize=64)
@@ -127,11 +131,12 @@ def _waveform(period: float, waveform: str, dim: int, with_mean: bool, grid: str
         tt = np.mod(t, period)
         j = np.minimum((tt / period * dim).astype(np.int64), dim - 1)
         frac = (tt - tk[j]) / (tk[1] - tk[0])
-        return _Waveform(np.zeros((0, 0)), np.zeros((0, 0)), j, frac)
+        return _Waveform(np.zeros((0, 0)), np.zeros((0, 0)), j, frac, False)
     H = (dim - (1 if with_mean else 0)) // 2
     basis = np.ascontiguousarray(_fourier_basis(period, H, with_mean, grid, n_steps).T)
     peak = np.ascontiguousarray(_fourier_basis(period, H, with_mean, "peak", 0).T)
-    return _Waveform(basis, peak, np.zeros(0, dtype=np.int64), np.zeros(0))
+    on_grid = basis.shape[1] >= _PEAK_POINTS and np.array_equal(basis[:, :_PEAK_POINTS], peak)
+    return _Waveform(basis, peak, np.zeros(0, dtype=np.int64), np.zeros(0), bool(on_grid))
 
 
 @njit(cache=True)
@@ -149,19 +154,22 @@ def _signal(coeffs, wave, out):
         return
     at_peak, basis = wave.peak, wave.basis
     D, n_peak = at_peak.shape
-    # the series on the peak grid term by term (each point's sum in the order d = 0 ... D - 1, as a
-    # point-by-point sum would add them), which vectorises over the points
-    s = np.zeros(n_peak)
-    for d in range(D):
-        c = coeffs[d]
-        for p in range(n_peak):
-            s[p] += c * at_peak[d, p]
-    peak = _abs_max(s, 1.0)
+    # a series term by term (each point's sum in the order d = 0 ... D - 1, as a point-by-point sum would
+    # add them), which vectorises over the points
     out[:] = 0.0
     for d in range(D):
         c = coeffs[d]
         for p in range(n):
             out[p] += c * basis[d, p]
+    if wave.peak_on_grid:  # the same sums at the same times: the peak grid's values are out's first 512
+        peak = _abs_max(out[:n_peak], 1.0)
+    else:
+        s = np.zeros(n_peak)
+        for d in range(D):
+            c = coeffs[d]
+            for p in range(n_peak):
+                s[p] += c * at_peak[d, p]
+        peak = _abs_max(s, 1.0)
     for p in range(n):
         out[p] /= peak
 

@@ -337,3 +337,30 @@ def test_a_converged_stribeck_attractor_ends_where_the_true_orbits_from_the_boun
     ends = np.array([lc.alpha, lc.beta])
     for j in np.flatnonzero(rep.converged):
         assert rep.limit[j] == pytest.approx(ends[j], abs=1e-6 * scale)
+
+
+@given(
+    st.integers(2, 5),
+    st.integers(1, 3),
+    st.sampled_from([0.05, 0.37, 0.5, 2.3]),
+    st.sampled_from([256, 511, 512, 1024]),
+    st.integers(0, 2**32 - 1),
+)
+def test_a_link_series_peak_read_off_the_step_ends_is_the_peak_grids_bit_for_bit(n_masses, harmonics, period, n_steps, seed):
+    # where the step ends' first 512 times are the peak grid's (512 equal steps), the sampler takes the peak from
+    # the series' values there instead of a second pass: the same sums at the same times, so the same gaits
+    import crawler_env.gaits as G
+
+    space = G.DiscreteGaitSpace(n_masses=n_masses, harmonics=harmonics, period=period)
+    wave = G._waveform(period, "smooth", space.link_dim, False, "nodes", n_steps)
+    assert wave.peak_on_grid == (n_steps == 512)
+    actions = np.random.default_rng(seed).uniform(-1, 1, (8, space.dim)) * 3.0  # many series above 1: divided by their peak
+    lc, gc = space._split(space.check_actions(actions))
+    unused = np.zeros(8)
+    chains = space._chains(n_steps, unused, unused, unused, unused)
+    links, grips = G._decode_chains(lc, gc, chains)
+    two_pass = chains._replace(links=wave._replace(peak_on_grid=False))
+    np.testing.assert_array_equal(links, G._decode_chains(lc, gc, two_pass)[0])
+    # within the stroke at the peak times, and between them by Bernstein's (pi H / 512)^2 / 2 of it (gaits docstring)
+    excess = 0.0 if n_steps == 512 else (np.pi * harmonics / 512) ** 2 / 2
+    assert np.all(np.abs(links - space.rest_length) <= space.stroke * (1 + excess + 1e-12))
