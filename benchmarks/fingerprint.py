@@ -88,31 +88,22 @@ def _crawlers(fuzz: int) -> Iterator[tuple[str, object]]:
     yield from _random_crawlers(7, fuzz)
 
 
+def _rollout(env, steps: int, seed: int) -> list:
+    """``reset`` and ``steps`` steps of seeded random actions (a single or a vector env), then closed."""
+    env.action_space.seed(seed)
+    out = [env.reset(seed=seed)]
+    for _ in range(steps):
+        out.append(env.step(env.action_space.sample()))
+    env.close()
+    return out
+
+
 def _env_items(seed: int) -> Iterator[tuple[str, Callable[[], object]]]:
     for env_id in ENV_IDS:
-
-        def single(env_id: str = env_id) -> object:
-            env = gym.make(env_id)
-            env.action_space.seed(seed)
-            out = [env.reset(seed=seed)]
-            for _ in range(4):
-                out.append(env.step(env.action_space.sample()))
-            env.close()
-            return out
-
-        yield f"env:{env_id}", single
+        yield f"env:{env_id}", lambda env_id=env_id: _rollout(gym.make(env_id), 4, seed)
         if gym.spec(env_id).vector_entry_point is not None:
-
-            def vector(env_id: str = env_id) -> object:
-                envs = gym.make_vec(env_id, num_envs=8, vectorization_mode="vector_entry_point")
-                envs.action_space.seed(seed)
-                out = [envs.reset(seed=seed)]
-                for _ in range(3):
-                    out.append(envs.step(envs.action_space.sample()))
-                envs.close()
-                return out
-
-            yield f"vec:{env_id}", vector
+            make = lambda env_id=env_id: gym.make_vec(env_id, num_envs=8, vectorization_mode="vector_entry_point")
+            yield f"vec:{env_id}", lambda make=make: _rollout(make(), 3, seed)
 
 
 def items(fuzz: int, batch: int) -> Iterator[tuple[str, Callable[[], object]]]:
