@@ -39,7 +39,9 @@ _DISCRETE_GAIT: dict[str, dict[str, Any]] = {
         n_epochs=10,
         gamma=0.0,
         gae_lambda=1.0,
-        learning_rate=1e-3,
+        # decaying linearly to 0 (the zoo's "lin_"): over seeds 0-4 of the default run 0.936-0.973 of CMA-ES
+        # (mean 0.948), against 0.928-0.962 (0.946) at a constant 1e-3 (benchmarks/RESULTS.md, 2026-12-22)
+        learning_rate="lin_3e-3",
         ent_coef=0.0,
         clip_range=0.2,
         policy_kwargs=dict(net_arch=[64, 64], log_std_init=-0.5),
@@ -61,7 +63,7 @@ HYPERPARAMS: dict[str, dict[str, dict[str, Any]]] = {
         # greedy per period (gamma 0) with the gait envs' settings: a period's start velocity barely changes the
         # best gait for it (gamma 0.9, lr 3e-4 gave 0.108 of the best fixed gait). The lr decays linearly to 0 (the
         # zoo's "lin_") so the mean gait settles instead of jittering at the end: 0.942-0.975 of the best fixed
-        # gait over seeds 0-4, against 0.926-0.949 at a constant 1e-3 (benchmarks/RESULTS.md)
+        # gait over seeds 0-4, against 0.926-0.949 at a constant 1e-3 (benchmarks/RESULTS.md); the gait env's now too
         "ppo": dict(_DISCRETE_GAIT["ppo"], learning_rate="lin_3e-3"),
         "sac": dict(_DISCRETE_GAIT["sac"], gamma=0.9),
         "td3": dict(_DISCRETE_GAIT["td3"], gamma=0.9),

@@ -8,7 +8,7 @@ crawler_env/DiscreteGait-v0:
   n_epochs: 10
   gamma: 0.0
   gae_lambda: 1.0
-  learning_rate: 0.001
+  learning_rate: lin_3e-3
   ent_coef: 0.0
   clip_range: 0.2
   policy_kwargs: dict(net_arch=[64, 64], log_std_init=-0.5)
