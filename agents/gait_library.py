@@ -191,5 +191,5 @@ class LibraryPolicy:
         return self.library.gaits[np.asarray(idx, dtype=np.int64)].copy(), state
 
     def save(self, path) -> None:
-        """The model's zip (the library is saved beside it, as gait_library.json)."""
+        """The model's zip alone (train.py writes the library beside it, as gait_library.json, before training)."""
         self.model.save(path)
