@@ -28,7 +28,7 @@ import gymnasium as gym
 import numpy as np
 from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
 
-from .baselines import CMAESBaseline
+from .baselines import CMAESBaseline, _task
 from .outputs import write_json
 
 LIBRARY_FORMAT = "crawler_env.gait_library/1"
@@ -139,7 +139,7 @@ def build_library(env_id: str, env_kwargs: dict | None, size: int, budget: int, 
 
     if budget < 1:
         raise ValueError(f"a gait library needs a CMA-ES budget >= 1 per context, got {budget}")
-    task = gym.make(env_id, **(env_kwargs or {})).unwrapped.task
+    task = _task(env_id, env_kwargs)
     if not task.ranges.randomised:
         raise ValueError(f"a gait library needs context ranges with a width; {env_id} with {env_kwargs or {}} has none")
     t0 = time.perf_counter()

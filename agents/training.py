@@ -23,6 +23,7 @@ from .baselines import CMAESBaseline, RandomSearchBaseline, _Baseline
 from .contexts import closed_loop_from_rest
 from .evaluation import GaitReport, evaluate_gait
 from .gait_file import gait_record
+from .gait_library import GaitLibrary, LibraryPolicy, LibraryVecEnv, build_library
 from .hyperparams import ALGORITHMS, RUN_DEFAULTS, SB3_ALGORITHMS, default_timesteps, hyperparams_for, sb3_kwargs
 from .outputs import CheckpointManifest, atomic_path, json_text, write_json
 from .vec_env import make_sb3_env
@@ -221,8 +222,6 @@ class _Curve:
     def __init__(self, opts: TrainOptions, start: list | None = None, library=None):
         from stable_baselines3.common.callbacks import BaseCallback
 
-        from .gait_library import LibraryPolicy
-
         self.base = BaseCallback
         outer = self
         self.points: list[tuple[int, float, float]] = list(start or [])
@@ -324,8 +323,6 @@ def train_sb3(opts: TrainOptions, out: Path):
     venv = make_sb3_env(opts.env, opts.n_envs, opts.seed, opts.env_kwargs)
     library = _library(opts, out) if opts.gait_library else None
     if library is not None:
-        from .gait_library import LibraryVecEnv
-
         venv = LibraryVecEnv(venv, library)
     manifest = CheckpointManifest(out / "checkpoints")
     state = json.loads((out / "curve.json").read_text()) if opts.resume and (out / "curve.json").exists() else []
@@ -362,18 +359,12 @@ def train_sb3(opts: TrainOptions, out: Path):
             tb_log_name=opts.algo,
         )
     write_json(out / "curve.json", curve.points, indent=None)
-    if library is not None:
-        from .gait_library import LibraryPolicy
-
-        return LibraryPolicy(model, library), curve.points
-    return model, curve.points
+    return (model if library is None else LibraryPolicy(model, library)), curve.points
 
 
 def _library(opts: TrainOptions, out: Path):
     """The run's gait library: built and written to ``out`` (before any training step), or on ``--resume``
     the one written there, which must be of these options."""
-    from .gait_library import GaitLibrary, build_library
-
     path = out / LIBRARY_FILE
     if opts.resume and path.exists():
         library = GaitLibrary.load(path)
@@ -424,9 +415,9 @@ def train(opts: TrainOptions) -> dict[str, Any]:
             _discard_if_untrained(out, existed)
         raise
     learned = evaluate_gait(policy, opts.env, opts.env_kwargs, opts.seed)
+    library = policy.library if isinstance(policy, LibraryPolicy) else None
     baselines: dict[str, Any] = {}
     if opts.baselines and opts.algo in SB3_ALGOS:
-        library = getattr(policy, "library", None)
         # equal evaluations: a library's CMA-ES runs count with PPO's steps
         evaluations = opts.timesteps + (library.evaluations if library is not None else 0)
         for name in ("cma", "random"):
@@ -449,7 +440,6 @@ def train(opts: TrainOptions) -> dict[str, Any]:
         contextual = contextual_evaluation(policy, opts.env, opts.env_kwargs, opts.context_budget, seed=opts.seed)
     metrics = _metrics(opts, learned, baselines, curve, train_seconds, env.task.space.velocity_unit)
     metrics["contextual"] = contextual.to_dict() if contextual else None
-    library = getattr(policy, "library", None)
     metrics["gait_library"] = None if library is None else {**library.to_dict(), "evaluations": library.evaluations}
     _write_outputs(out, opts, env, policy, learned, curve, baselines, contextual, metrics)
     return metrics

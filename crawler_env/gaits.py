@@ -152,26 +152,27 @@ def _signal(coeffs, wave, out):
             nxt = j + 1 if j + 1 < K else 0
             out[p] = coeffs[j] * (1 - f) + coeffs[nxt] * f
         return
-    at_peak, basis = wave.peak, wave.basis
-    D, n_peak = at_peak.shape
-    # a series term by term (each point's sum in the order d = 0 ... D - 1, as a point-by-point sum would
-    # add them), which vectorises over the points
-    out[:] = 0.0
-    for d in range(D):
-        c = coeffs[d]
-        for p in range(n):
-            out[p] += c * basis[d, p]
+    n_peak = wave.peak.shape[1]
+    _series(coeffs, wave.basis, out)
     if wave.peak_on_grid:  # the same sums at the same times: the peak grid's values are out's first 512
         peak = _abs_max(out[:n_peak], 1.0)
     else:
-        s = np.zeros(n_peak)
-        for d in range(D):
-            c = coeffs[d]
-            for p in range(n_peak):
-                s[p] += c * at_peak[d, p]
+        s = np.empty(n_peak)
+        _series(coeffs, wave.peak, s)
         peak = _abs_max(s, 1.0)
     for p in range(n):
         out[p] /= peak
+
+
+@njit(cache=True, inline="always")
+def _series(coeffs, basis, out):
+    """A series' values ``sum_d coeffs[d] basis[d, p]`` into ``out`` (n,), term by term: each point's sum in the
+    order d = 0 ... D - 1, as a point-by-point sum would add them, which vectorises over the points."""
+    out[:] = 0.0
+    for d in range(basis.shape[0]):
+        c = coeffs[d]
+        for p in range(out.shape[0]):
+            out[p] += c * basis[d, p]
 
 
 @njit(cache=True, inline="always")
