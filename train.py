@@ -17,6 +17,7 @@ import sys
 from pathlib import Path
 
 from agents.training import TrainOptions, parse_options, train
+from crawler_env.envs.warmup import cold
 
 
 def parse_args(argv: list[str] | None = None) -> TrainOptions:
@@ -64,6 +65,11 @@ def summary(metrics: dict) -> str:
             else []
         ),
         f"training time: {metrics['timings']['train_seconds']:.1f} s",
+        *(
+            [f"compiling the solver (a cold cache, once per install; two processes): {warm:.1f} s before training"]
+            if (warm := metrics["timings"].get("warm_up_seconds", 0.0)) >= 1.0
+            else []
+        ),
         "",
     ]
     return "\n".join(lines)
@@ -77,6 +83,8 @@ def main(argv: list[str] | None = None) -> int:
         return sweep_main(argv[1:])
     try:
         opts = parse_args(argv)
+        if cold():  # a fresh install's first run: why nothing shows for half a minute
+            print("compiling the solver's kernels (once per install, cached afterwards) ...", file=sys.stderr, flush=True)
         metrics = train(opts)
     except (ValueError, TypeError, OSError) as err:  # bad options or an unwritable --out: a message, no traceback
         print(f"error: {err}", file=sys.stderr)

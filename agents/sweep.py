@@ -30,6 +30,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from crawler_env.envs.warmup import warm_up
+
 from .outputs import write_json, write_text
 from .training import JSON_OPTIONS, TrainOptions, parse_options, train
 
@@ -158,14 +160,20 @@ def sweep(
     root = Path(out).resolve()
     space = _tune_space(grid or {}, search or {}) if not resume or grid or search else {}
     base_values = dataclasses.asdict(base)
+    envs = {}
     for v in _grid_points(grid or {}):  # every grid point is a valid run before any trial starts
-        trial_options(base_values, v, root).validate()
+        opts = trial_options(base_values, v, root)
+        opts.validate()
+        envs[json.dumps([opts.env, opts.env_kwargs], sort_keys=True, default=repr)] = (opts.env, opts.env_kwargs)
     storage = root / "tune"
     if (storage / "sweep").exists() and not resume:
         raise FileExistsError(f"{root} holds a sweep already: pass --resume to continue it or choose another --out")
     if resume and not (storage / "sweep").exists():
         raise ValueError(f"--resume: no sweep in {root}")
     root.mkdir(parents=True, exist_ok=True)
+    if address is None:  # local trials share this machine's numba cache: a cold one is filled here once, not in each trial
+        for env_id, env_kwargs in envs.values():
+            warm_up(env_id, env_kwargs)
     if not ray.is_initialized():
         ray.init(address=address, include_dashboard=False, configure_logging=False, log_to_driver=False)
     trainable = tune.with_resources(

@@ -18,6 +18,7 @@ import gymnasium as gym
 import numpy as np
 
 import crawler_env
+from crawler_env.envs.warmup import warm_up
 
 from .baselines import CMAESBaseline, RandomSearchBaseline, _Baseline
 from .contexts import closed_loop_from_rest
@@ -404,6 +405,9 @@ def train(opts: TrainOptions) -> dict[str, Any]:
     out = prepare_output(opts)
     try:
         t0 = time.perf_counter()
+        warm_up(opts.env, opts.env_kwargs)  # a cold cache: the kernels compile in two processes at once
+        warm_up_seconds = time.perf_counter() - t0
+        t0 = time.perf_counter()
         if opts.algo in SB3_ALGOS:
             policy, curve = train_sb3(opts, out)
         else:
@@ -438,7 +442,7 @@ def train(opts: TrainOptions) -> dict[str, Any]:
         from .contexts import contextual_evaluation
 
         contextual = contextual_evaluation(policy, opts.env, opts.env_kwargs, opts.context_budget, seed=opts.seed)
-    metrics = _metrics(opts, learned, baselines, curve, train_seconds, env.task.space.velocity_unit)
+    metrics = _metrics(opts, learned, baselines, curve, train_seconds, env.task.space.velocity_unit, warm_up_seconds)
     metrics["contextual"] = contextual.to_dict() if contextual else None
     metrics["gait_library"] = None if library is None else {**library.to_dict(), "evaluations": library.evaluations}
     _write_outputs(out, opts, env, policy, learned, curve, baselines, contextual, metrics)
@@ -492,7 +496,9 @@ def _log_summary(opts: TrainOptions, out: Path, metrics: dict[str, Any]) -> None
     logger.close()
 
 
-def _metrics(opts: TrainOptions, learned: GaitReport, baselines: dict, curve, seconds: float, unit: float) -> dict[str, Any]:
+def _metrics(
+    opts: TrainOptions, learned: GaitReport, baselines: dict, curve, seconds: float, unit: float, warm_up_seconds: float = 0.0
+) -> dict[str, Any]:
     import stable_baselines3
     import torch
 
@@ -528,7 +534,7 @@ def _metrics(opts: TrainOptions, learned: GaitReport, baselines: dict, curve, se
         "closed_loop_check": learned.closed_loop.to_dict() if learned.closed_loop else None,
         "converges_regardless": learned.converges_regardless,
         "learning_curve": [list(p) for p in curve],
-        "timings": {"train_seconds": seconds},
+        "timings": {"train_seconds": seconds, "warm_up_seconds": warm_up_seconds},
         "versions": {
             "crawler_env": crawler_env.__version__,
             "stable_baselines3": stable_baselines3.__version__,

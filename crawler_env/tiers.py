@@ -26,13 +26,14 @@ import os
 import threading
 import time
 from collections import Counter
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from types import FunctionType
 
 import numpy as np
 from numba.core.dispatcher import Dispatcher
 
-__all__ = ["interpret_seconds", "set_interpret_seconds"]
+__all__ = ["interpret_seconds", "set_interpret_seconds", "rehearsal", "has_cached_code", "reread_cache"]
 
 ENV_VAR = "CRAWLER_ENV_INTERPRET_SECONDS"
 _DEFAULT_SECONDS = 5.0
@@ -65,6 +66,7 @@ _module_twins: dict[int, dict] = {}
 _cached_signatures: dict[Dispatcher, frozenset] = {}
 counts: Counter[str] = Counter()
 """Calls this process ran ``"interpreted"``, and those it began in Python and ran compiled (``"rerun"``)."""
+_recorded: dict[Dispatcher, tuple] | None = None  # a rehearsal's first calls (``rehearsal``), else None
 
 
 def interpret_seconds() -> float:
@@ -154,19 +156,62 @@ def _in_cache(kernel: Dispatcher, args: tuple) -> bool:
         return True
 
 
+def has_cached_code(kernel: Dispatcher) -> bool:
+    """Whether numba's cache holds machine code of ``kernel`` for any argument types (a process that has
+    run it before left some; a fresh install, or an edit of its source, none)."""
+    try:
+        return bool(kernel._cache._cache_file._load_index())
+    except Exception:  # noqa: BLE001  numba's cache internals moved: say cached, which asks nothing more of anyone
+        return True
+
+
+def reread_cache() -> None:
+    """Forget numba's cache indexes read so far: another process has written to the cache since."""
+    with _lock:
+        _cached_signatures.clear()
+
+
 def prefers_python(kernel: Dispatcher, args: tuple) -> bool:
     """Whether ``kernel(*args)`` now runs in Python: no machine code in memory, none cached for these
-    arguments' types, and budget left."""
-    if not isinstance(kernel, Dispatcher) or kernel.overloads or interpret_seconds() <= 0.0:
+    arguments' types, and budget left; or a ``rehearsal`` is running."""
+    if not isinstance(kernel, Dispatcher):
         return False  # a plain function is its own only tier
+    if _recorded is not None:
+        return True
+    if kernel.overloads or interpret_seconds() <= 0.0:
+        return False
     return not _in_cache(kernel, args)
+
+
+@contextmanager
+def rehearsal() -> Iterator[dict[Dispatcher, tuple]]:
+    """Run every kernel call from Python in this process (any thread) while the block runs in Python,
+    whatever the budget, and record the arguments of each kernel's first call: ``{kernel: args}``, in
+    the order of the calls.
+
+    Calling each recorded kernel on its arguments afterwards compiles it for exactly the types that
+    the rehearsed code passes: ``crawler_env.envs.warmup`` compiles an env's kernels this way, in two
+    processes at once, into numba's cache. Not reentrant.
+    """
+    global _recorded
+    if _recorded is not None:
+        raise RuntimeError("a rehearsal is already running")
+    _recorded = calls = {}
+    try:
+        yield calls
+    finally:
+        _recorded = None
 
 
 def interpreted(kernel: Dispatcher, args: tuple) -> object:
     """``kernel(*args)`` run by Python within the budget left, or ``FAILED`` where it must run compiled."""
     global _deadline, _spent
     start = time.perf_counter()
-    _deadline = start + interpret_seconds()
+    recording = _recorded
+    if recording is not None:
+        with _lock:
+            recording.setdefault(kernel, args)
+    _deadline = start + (np.inf if recording is not None else interpret_seconds())
     try:
         with np.errstate(all="ignore"):  # numba's numpy error model: inf and nan, no warnings
             out = twin(kernel)(*args)

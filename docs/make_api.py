@@ -29,6 +29,7 @@ MODULES = [
     "crawler_env.envs.discrete_gait",
     "crawler_env.envs.continuous_gait",
     "crawler_env.envs.discrete_control",
+    "crawler_env.envs.warmup",
     "agents.training",
     "agents.evaluation",
     "agents.convergence",

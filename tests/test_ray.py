@@ -33,13 +33,19 @@ def test_population_scored_on_actors_equals_the_local_run(local_ray):
             np.testing.assert_array_equal(local.best_action, remote.best_action)
 
 
-def test_sweep_trials_equal_runs_alone_and_resume(local_ray, tmp_path, capsys):
+def test_sweep_trials_equal_runs_alone_and_resume(local_ray, tmp_path, capsys, monkeypatch):
+    from agents import sweep as sweep_module
     from agents.sweep import sweep, trial_options
 
+    warmed = []
+    warm_up = sweep_module.warm_up
+    monkeypatch.setattr(sweep_module, "warm_up", lambda env, kwargs: warmed.append((env, kwargs)) or warm_up(env, kwargs))
     base = TrainOptions(algo="cma", timesteps=48, context_budget=0, progress_bar=False, animation=False)
     grid = {"seed": [0, 1], "env_kwargs.slope_range": [[0.0, 0.0], [0.05, 0.05]]}
     result = sweep(base, tmp_path / "sw", grid=grid)
     assert len(result.rows) == 4 and not any(r["error"] for r in result.rows)
+    # the driver fills a cold cache once per env of the grid before the trials start (a warm one: nothing to do)
+    assert warmed == [(base.env, {"slope_range": [0.0, 0.0]}), (base.env, {"slope_range": [0.05, 0.05]})]
     for row in result.rows:  # each trial wrote the ordinary run folder, and equals the same options run alone
         opts = trial_options(json.loads(json.dumps(base.__dict__)), {k: row[k] for k in grid}, tmp_path / "alone")
         alone = train.train(opts)
