@@ -145,12 +145,19 @@ def twin(kernel: Dispatcher) -> Callable:
     return g[py.__name__]
 
 
+def _cached_types(kernel: Dispatcher) -> frozenset:
+    """The argument types numba's cache holds ``kernel``'s machine code for, read from its index now
+    ({(argument types, codegen, source hashes): data file}; empty for an edited source). Raises
+    wherever numba's cache internals moved (the callers then decide as before the Python tier)."""
+    return frozenset(key[0] for key in kernel._cache._cache_file._load_index())
+
+
 def _in_cache(kernel: Dispatcher, args: tuple) -> bool:
     """Whether numba's cache holds ``kernel``'s machine code for these arguments' types (read once per kernel)."""
     try:
         known = _cached_signatures.get(kernel)
-        if known is None:  # numba's index: {(argument types, codegen, source hashes): data file}
-            known = _cached_signatures[kernel] = frozenset(key[0] for key in kernel._cache._cache_file._load_index())
+        if known is None:
+            known = _cached_signatures[kernel] = _cached_types(kernel)
         return tuple(kernel.typeof_pyval(a) for a in args) in known
     except Exception:  # noqa: BLE001  numba's cache internals moved: compile, as before the Python tier
         return True
@@ -160,7 +167,7 @@ def has_cached_code(kernel: Dispatcher) -> bool:
     """Whether numba's cache holds machine code of ``kernel`` for any argument types (a process that has
     run it before left some; a fresh install, or an edit of its source, none)."""
     try:
-        return bool(kernel._cache._cache_file._load_index())
+        return bool(_cached_types(kernel))
     except Exception:  # noqa: BLE001  numba's cache internals moved: say cached, which asks nothing more of anyone
         return True
 

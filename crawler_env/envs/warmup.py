@@ -7,8 +7,9 @@ kernels that integrate share their step (``_kernels._step`` and what calls it). 
 splits the work between this process and ``python -m crawler_env.envs.warmup ENV_ID [KWARGS_JSON]``:
 
 1. each rehearses the env's paths with every kernel run in Python (``tiers.rehearsal``: a reset and
-   steps of the env and of its native vector env (if it has one), the limit cycle, profile and convergence of its
-   nominal gait, its decoding: about a second), recording each kernel's first arguments;
+   steps of the env and of its native vector env if it has one, the limit cycle, profile and
+   convergence of its nominal gait, its decoding: about a second), recording each kernel's first
+   arguments;
 2. the second process compiles, on them, the kernels that integrate for the checks (``SECOND``:
    orbits, trajectories, periods; the shared step comes first, with the first of them), while this one
    compiles the others (sampling, bounds, tables, decoding), each into numba's cache;
