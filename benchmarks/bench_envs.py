@@ -2,7 +2,9 @@
 
 Three figures, each the best of ``--repeats`` CPU times:
 
-* a single env: ``step`` + ``reset`` (what one gait evaluation costs through Gymnasium), in ms;
+* a single env: ``step`` + ``reset`` (what one gait evaluation costs through Gymnasium), in ms, with its gait
+  solved in one compiled call (``DiscreteGaitSpace.solve_one``, compiled beforehand) and, in an env beside it,
+  the ordinary way (``sample``, ``limit_cycles``);
 * the native vector env (``--envs`` envs): its cost per gait against the raw batched solve of the
   same gaits at the same steps (``ce.limit_cycles`` of the sampled batch, sampled beforehand: the
   issue's 1.3x target), and against 64 single envs stepped one after another;
@@ -20,6 +22,7 @@ import numpy as np
 from timing import best_of, uncached  # benchmarks/timing.py (the script's folder is on sys.path)
 
 import crawler_env as ce  # registers the ids
+import crawler_env.gaits
 
 
 def best_cpu(f, repeats: int) -> float:
@@ -43,6 +46,12 @@ def main() -> None:
     sampled = [task.sample(a) for a in acts]
     env = gym.make("crawler_env/DiscreteGait-v0")
     env.reset(seed=0)
+    ordinary = gym.make("crawler_env/DiscreteGait-v0")
+    ordinary.reset(seed=0)
+    object.__setattr__(ordinary.unwrapped.task.space, "solve_one", lambda *args: None)  # this env's gaits never in one call
+    crawler_env.gaits.COMPILE_AFTER = 0
+    env.step(acts[0][0])  # the one call compiled (or loaded from the cache)
+    env.reset()
     envs = [gym.make("crawler_env/DiscreteGait-v0") for _ in range(n)]
     for i, e in enumerate(envs):
         e.reset(seed=i)
@@ -51,6 +60,11 @@ def main() -> None:
         for a in acts:
             env.step(a[0])
             env.reset()
+
+    def single_ordinary():
+        for a in acts:
+            ordinary.step(a[0])
+            ordinary.reset()
 
     def sequential():
         for a in acts:
@@ -73,9 +87,11 @@ def main() -> None:
 
     gaits = args.steps * n
     t_single = best_cpu(single, args.repeats) / args.steps
+    t_ordinary = best_cpu(single_ordinary, args.repeats) / args.steps
     t_seq = best_cpu(sequential, max(1, args.repeats // 2)) / gaits
     t_vec, t_eval, t_raw = (best_cpu(f, args.repeats) / gaits for f in (vector, evaluate, raw))
     print(f"single env step + reset: {t_single * 1e3:.3f} ms (target 0.2 ms)")
+    print(f"  the same, each gait solved the ordinary way: {t_ordinary * 1e3:.3f} ms ({t_single / t_ordinary:.2f}x)")
     print(f"{n} single envs in sequence: {t_seq * 1e6:.1f} us per gait")
     print(f"native vector env, {n} envs: {t_vec * 1e6:.1f} us per gait = {1 / t_vec:.0f} evaluations/s")
     print(f"GaitTask.evaluate of the same gaits: {t_eval * 1e6:.1f} us per gait")

@@ -6,7 +6,11 @@ install a temporary cache folder instead, with a warning, before any kernel is d
 Numba unpickles a cache index before it checks that the index belongs to the current source, so an
 index left by another version of the kernels (an upgrade in place, or an edit that moves a kernel to
 a line another one held) that names a type which no longer exists makes the first call fail with an
-``AttributeError``; ``prune_stale_indexes`` removes such indexes at import."""
+``AttributeError``; ``prune_stale_indexes`` removes such indexes at import.
+
+Numba also checks only a kernel's own source file before it loads the kernel, where a kernel holds the
+machine code of every kernel it calls, from any module: ``prune_outdated`` drops the cached code of a
+kernel that calls another module's kernels once that module's file is newer."""
 
 from __future__ import annotations
 
@@ -86,13 +90,38 @@ def prune_stale_indexes(dispatcher) -> list[Path]:
     stem = Path(dispatcher.py_func.__code__.co_filename).stem
     removed = []
     for index in Path(folder).glob(f"{stem}.*.nbi"):
-        if _readable_index(index):
-            continue
-        base = index.name[: -len(".nbi")]
-        for path in [index, *Path(folder).glob(f"{base}.*.nbc")]:
-            try:
-                path.unlink()
-                removed.append(path)
-            except OSError:
-                pass
+        if not _readable_index(index):
+            removed += _remove_entry(index)
     return removed
+
+
+def _remove_entry(index: Path) -> list[Path]:
+    """Delete a cache index and its data files (``<index name>.<n>.nbc``); the files it could delete."""
+    removed = []
+    for path in [index, *index.parent.glob(index.name[: -len(".nbi")] + ".*.nbc")]:
+        try:
+            path.unlink()
+            removed.append(path)
+        except OSError:
+            pass
+    return removed
+
+
+def prune_outdated(dispatcher, sources: list[str]) -> list[Path]:
+    """Remove ``dispatcher``'s cache index (and its data files) where one of ``sources`` was modified after
+    the index was written, so that numba recompiles it with their current kernels.
+
+    Args:
+        dispatcher: an ``njit(cache=True)`` function that calls kernels of the modules ``sources``.
+        sources: those modules' files.
+
+    Returns:
+        The files removed.
+    """
+    try:
+        index = Path(dispatcher._cache._cache_file._index_path)  # numba's own name for the index
+        written = index.stat().st_mtime
+        newest = max(Path(source).stat().st_mtime for source in sources)
+    except (AttributeError, OSError, ValueError):  # nothing cached yet, or numba's internals moved
+        return []
+    return _remove_entry(index) if newest > written else []

@@ -32,10 +32,13 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
+from . import _kernels as K
 from . import tiers
 from . import validation as check
+from ._numba_cache import prune_outdated
 from ._threads import run_blocks
 from .friction import anisotropic_dry
+from .limit_cycle import LimitCycleBatch, Tolerances, certified_batch
 from .models import DEFAULT_STEPS, GRAVITY, MAX_STEPS, DiscreteCrawler, chain_row, gravity_force, kinks_at, step_ends
 from .sampled import SampledCrawler, dry_point_batch, one_allocation
 from .schedules import Affine, Clipped, Fourier, PiecewiseLinear
@@ -327,6 +330,95 @@ class _ChainArrays(NamedTuple):
     psi_v: np.ndarray
 
 
+@njit(cache=True, nogil=True, error_model="numpy")
+def _solve_chains(coeffs, chains, kinks, tol):
+    """A batch of chain gaits sampled (``_sample_block``), bounded (``_kernels._summary_block``) and searched
+    from rest (``_kernels._attractor_block``) in one call on one thread: the arrays ``sample`` and
+    ``limit_cycles`` compute for them, bit for bit, without the Python between the kernels (what a single
+    gait's solve spends most of its time in: ``DiscreteGaitSpace.solve_one``).
+
+    Args:
+        coeffs: the gaits' coefficients ``(links (B, n - 1, D), grips (B, n, Dg))``.
+        chains: the space's ``_Chains`` of these gaits.
+        kinks: the shape's kinks at the step starts, (N,) bool (``_shape_kinks``).
+        tol: ``Tolerances``' ``(residual, noise, width, max_periods)``.
+
+    Returns:
+        ``(finite, summary, attractor)``, per gait: 1.0 where its arrays are finite (``_ChainArrays``; a gait
+        that is not is neither bounded nor searched), its ``_kernels.Summary`` and its
+        ``_kernels.AttractorBatch`` row, which has status -1 where the gait was not searched (not finite,
+        a dissipation bound missing, or not monotone: ``limit_cycles`` reports those).
+    """
+    B = coeffs[0].shape[0]
+    N, n = chains.h.shape[0], chains.masses.shape[0]
+    steps = (B, N, n)
+    # scalar loops and np.empty only: a slice assignment or np.zeros costs this kernel seconds of compilation
+    arrays = _ChainArrays(
+        np.empty((B, N + 1, n)), np.empty(steps), np.empty(steps), np.empty(steps), np.empty((B, N)), np.empty((B, N)),
+        np.empty(steps), np.empty(steps), np.empty(B), np.empty(B), np.empty((B, n, 2)), np.empty((B, n, 2)),
+    )  # fmt: skip
+    kink = np.empty((B, N), dtype=np.bool_)
+    psi_n = np.empty((B, n), dtype=np.int64)
+    for b in range(B):
+        _sample_block(b, b + 1, coeffs, chains, arrays)
+        for k in range(N):
+            kink[b, k] = kinks[k]
+        for i in range(n):
+            psi_n[b, i] = 0
+    no_ramps = np.empty((B, N, 0))
+    # ``dry_point_batch``'s batch: point contacts with dry friction only (the plain path)
+    raw = K.Raw(
+        arrays.period, chains.mass, arrays.load, arrays.w, arrays.mu_plus, arrays.mu_minus, arrays.zero, arrays.zero,
+        arrays.psi_scale, arrays.psi_u, arrays.psi_v, psi_n, no_ramps, no_ramps, no_ramps, no_ramps, arrays.h, kink, None,
+        None,
+    )  # fmt: skip
+    summary = K.Summary(np.empty(B), np.empty(B), np.empty((B, 2)), np.empty(B), np.empty(B, dtype=np.bool_))
+    searches = K.Searches(np.empty(B), np.empty(B), np.empty(B), np.empty(B), np.empty(B), np.empty(B), tol[3])
+    ints = np.empty((2, B), dtype=np.int64)
+    out = K.AttractorBatch(np.empty(B), np.empty(B), np.empty(B), np.empty(B), np.empty(B), np.empty(B), ints[0], ints[1])
+    for b in range(B):
+        out.status[b] = -1
+        if arrays.finite[b] == 0.0:
+            continue
+        K._summary_block(b, b + 1, raw, summary)
+        scale = summary.velocity_scale[b]
+        searches.v_start[b] = 0.0
+        searches.v_lo[b], searches.v_hi[b] = summary.v_minus[b], summary.v_plus[b]
+        searches.v_tol[b], searches.g_tol[b], searches.width_tol[b] = tol[0] * scale, tol[1] * scale, tol[2] * scale
+        if np.isfinite(summary.v_minus[b]) and np.isfinite(summary.v_plus[b]) and summary.monotone[b]:
+            K._attractor_block(b, b + 1, searches, raw, out)
+    return arrays.finite, summary, out
+
+
+# it holds the machine code of the sampler's, the bounds' and the search's kernels, which numba's cache does not
+# check: a newer ``_kernels`` or ``models`` recompiles it
+prune_outdated(_solve_chains, [K.__file__, chain_row.py_func.__code__.co_filename])
+
+COMPILE_AFTER = 1000
+"""Single gaits a process solves through ``limit_cycles`` before it compiles ``_solve_chains`` (4-5 s, once
+per install: then cached): a few single evaluations (a training run's checks) never pay for it, an env
+stepped a gait at a time does, after a fraction of a second of its steps."""
+
+_single = {"cached": None, "solved": 0}
+
+
+def _compiled_single(args: tuple) -> bool:
+    """Whether ``solve_one`` runs ``_solve_chains(*args)``: never while the ordinary path's search would run in
+    Python (``tiers``: a process within its budget that has not compiled the search, or a rehearsal, which
+    records the ordinary path's calls), so that the Python tier stays what it was; else where the kernel has
+    machine code, in memory or in numba's cache, or once this process has solved ``COMPILE_AFTER`` single
+    gaits the other way."""
+    # no argument types: only machine code in memory (or no budget) makes the search run compiled
+    if tiers.prefers_python(K._attractor_block, ()):
+        return False
+    if _solve_chains.overloads:
+        return True
+    if _single["cached"] is None:  # numba's index, read once per process
+        _single["cached"] = tiers.in_cache(_solve_chains, args)
+    _single["solved"] += 1
+    return _single["cached"] or _single["solved"] > COMPILE_AFTER
+
+
 @dataclass(frozen=True)
 class Context:
     """Terrain and body variations (what context randomisation draws).
@@ -485,6 +577,16 @@ class DiscreteGaitSpace:
             links, grips, self.rest_length, self.stroke, self.grip_min, masses, mu_plus, mu_minus, load, mass, self.period, h
         )
 
+    def _context_chains(self, ctx: np.ndarray, n_steps: int) -> _Chains:
+        """``_chains`` with each gait's forces, load and mass from its context ``[slope, friction_scale,
+        mass_scale]`` (B, 3), checked; an overflow of float64 shows in the sampled arrays (``finite``)."""
+        slope, fscale, mscale = ctx[:, 0], ctx[:, 1], ctx[:, 2]
+        with np.errstate(over="ignore", invalid="ignore"):  # an overflow raises where it shows, with the reason
+            m = self.mass * mscale
+            weight = m * GRAVITY * fscale
+            M = m * self.n_masses
+            return self._chains(n_steps, self.mu_forward * weight, self.mu_backward * weight, gravity_force(M, slope), M)
+
     def _split(self, a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         n_l = self.n_links * self.link_dim
         lc = np.ascontiguousarray(a[:, :n_l]).reshape(-1, self.n_links, self.link_dim)
@@ -528,12 +630,8 @@ class DiscreteGaitSpace:
             ctx = check.contexts(Context().as_array() if context is None else context, B)
         else:
             ctx = context
-        slope, fscale, mscale = ctx[:, 0], ctx[:, 1], ctx[:, 2]
-        with np.errstate(over="ignore", invalid="ignore"):  # an overflow raises below, with the reason
-            m = self.mass * mscale
-            weight = m * GRAVITY * fscale
-            M = m * self.n_masses
-            chains = self._chains(n_steps, self.mu_forward * weight, self.mu_backward * weight, gravity_force(M, slope), M)
+        chains = self._context_chains(ctx, n_steps)
+        M = chains.mass
         N = chains.h.shape[0]  # n_steps, or more where a knot was added as a node (``_grid``)
         steps, masses = (B, N, self.n_masses), self.n_masses
         arrays = one_allocation(
@@ -558,6 +656,29 @@ class DiscreteGaitSpace:
             out.period, M, out.load, out.z, out.w, out.mu_plus, out.mu_minus, out.zero, out.psi_scale, out.psi_u, out.psi_v,
             out.h, kink,
         )  # fmt: skip
+
+    def solve_one(self, actions: np.ndarray, contexts: np.ndarray, n_steps: int, tol: Tolerances) -> LimitCycleBatch | None:
+        """The ``limit_cycles`` batch of one gait, sampled, bounded and searched in one compiled call
+        (``_solve_chains``), where that call certifies a unique cycle (the common case); None otherwise,
+        and the caller solves the gait the ordinary way (``sample``, ``limit_cycles``), which gives every
+        other outcome and every error. Also None while the call has no machine code and this process has
+        solved fewer than ``COMPILE_AFTER`` single gaits, and while the search runs in Python (``tiers``).
+
+        Args:
+            actions: one checked action, shape (1, d) (``check_actions``).
+            contexts: its checked context, shape (1, 3) (``validation.contexts``).
+            n_steps: solver steps per period, checked.
+            tol: the search's tolerances.
+        """
+        kinks = _shape_kinks(self.period, n_steps, self._grid_knots)
+        tols = (tol.residual, tol.noise, tol.width, tol.max_periods)
+        args = (self._split(actions), self._context_chains(contexts, n_steps), kinks, tols)
+        if not _compiled_single(args):
+            return None
+        finite, summary, attractor = _solve_chains(*args)
+        if finite[0] == 0.0:  # (``sample`` raises, with the reason)
+            return None
+        return certified_batch(summary, attractor, self.period, args[1].h.shape[0])
 
     def actuation_cost(self, actions: np.ndarray, n_steps: int = DEFAULT_STEPS) -> np.ndarray:
         """Mean over the period of ``sum_j (l_j' / (stroke / T))^2`` (dimensionless), shape (B,)."""

@@ -478,6 +478,44 @@ def _monotone(
                 r.average_velocity[g] = rep.average_velocity[0]
 
 
+def certified_batch(summary: K.Summary, out: K.AttractorBatch, period: float, n_steps: int) -> LimitCycleBatch | None:
+    """The batch ``limit_cycles(..., strict=False)`` returns for one gait, from its bounds (``summary``) and
+    its search from rest (``out``), where the search certified one cycle: a monotone gait with both
+    dissipation bounds whose search finished with ``alpha == beta`` (its probes closed the window). None for
+    any other outcome: ``limit_cycles`` then solves the gait, and only it reports, refines or re-checks.
+
+    Args:
+        summary, out: one gait's ``_kernels.Summary`` and ``_kernels.AttractorBatch``, fields of shape (1,).
+        period: its period, s.
+        n_steps: its steps per period (the sampled batch's).
+    """
+    a = out.alpha[0]
+    certified = out.status[0] == K.STATUS_OK and np.isfinite(a) and a == out.beta[0]
+    if not (certified and summary.monotone[0] and np.isfinite(summary.v_minus[0]) and np.isfinite(summary.v_plus[0])):
+        return None
+    # the fields ``_unsolved`` and ``_monotone`` give such a gait: unique (its width 0 is below any width tolerance),
+    # nothing to refine or re-check
+    velocity_low = out.dx_alpha / period
+    return LimitCycleBatch(
+        alpha=out.alpha,
+        beta=out.beta,
+        unique=np.ones(1, dtype=bool),
+        average_velocity=velocity_low.copy(),
+        velocity_low=velocity_low,
+        velocity_high=out.dx_beta / period,
+        derivative=out.derivative,
+        residual=out.residual,
+        periods=out.periods,
+        converged=np.ones(1, dtype=bool),
+        v_minus=summary.v_minus,
+        v_plus=summary.v_plus,
+        n_steps=np.full(1, n_steps, dtype=np.int64),
+        monotone=summary.monotone,
+        message=np.full(1, _CERTIFIED, dtype=object),
+        status=out.status,
+    )
+
+
 def contraction_bound(sampled: SampledCrawler) -> np.ndarray:
     """A bound on the Poincare map's slope per gait, shape (G,): ``exp(-integral of sum_i min(c_i^+, c_i^-) / M dt)``.
 

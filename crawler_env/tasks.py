@@ -38,7 +38,12 @@ more runs its chunks on every thread at once, ``_threads.run_tasks``)."""
 
 @runtime_checkable
 class GaitSpace(Protocol):
-    """What a task needs of a gait parameterisation: actions in ``[-1, 1]^dim`` -> crawlers."""
+    """What a task needs of a gait parameterisation: actions in ``[-1, 1]^dim`` -> crawlers.
+
+    A space may also have ``solve_one(actions (1, dim), contexts (1, 3), n_steps, tol)``, checked arguments,
+    returning the ``LimitCycleBatch`` that ``sample`` and ``limit_cycles`` give that gait, or None where it
+    cannot (``DiscreteGaitSpace.solve_one``): a task solves a single gait through it first.
+    """
 
     period: float
 
@@ -318,6 +323,11 @@ class GaitTask:
 
     def _solve(self, a: np.ndarray, ctx: np.ndarray, from_rest: bool, strict: bool, tol: Tolerances) -> LimitCycleBatch:
         """``solve`` of validated actions (B, dim) and contexts (B, 3)."""
+        one = getattr(self.space, "solve_one", None)  # an optional hook: one gait in one compiled call
+        if one is not None and a.shape[0] == 1:
+            lc = one(a, ctx, self.n_steps, tol)
+            if lc is not None:
+                return lc
 
         def chunk(rows: tuple[int, int]) -> LimitCycleBatch:
             acts, ctxs = a[rows[0] : rows[1]], ctx[rows[0] : rows[1]]

@@ -33,7 +33,7 @@ from types import FunctionType
 import numpy as np
 from numba.core.dispatcher import Dispatcher
 
-__all__ = ["interpret_seconds", "set_interpret_seconds", "rehearsal", "has_cached_code", "reread_cache"]
+__all__ = ["interpret_seconds", "set_interpret_seconds", "rehearsal", "in_cache", "has_cached_code", "reread_cache"]
 
 ENV_VAR = "CRAWLER_ENV_INTERPRET_SECONDS"
 _DEFAULT_SECONDS = 5.0
@@ -152,7 +152,7 @@ def _cached_types(kernel: Dispatcher) -> frozenset:
     return frozenset(key[0] for key in kernel._cache._cache_file._load_index())
 
 
-def _in_cache(kernel: Dispatcher, args: tuple) -> bool:
+def in_cache(kernel: Dispatcher, args: tuple) -> bool:
     """Whether numba's cache holds ``kernel``'s machine code for these arguments' types (read once per kernel)."""
     try:
         known = _cached_signatures.get(kernel)
@@ -187,7 +187,7 @@ def prefers_python(kernel: Dispatcher, args: tuple) -> bool:
         return True
     if kernel.overloads or interpret_seconds() <= 0.0:
         return False
-    return not _in_cache(kernel, args)
+    return not in_cache(kernel, args)
 
 
 @contextmanager

@@ -1,0 +1,206 @@
+"""One gait in one compiled call (``DiscreteGaitSpace.solve_one``): what ``sample`` and ``limit_cycles`` give
+it, field for field, wherever its search certifies one cycle, and the ordinary path everywhere else."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import sys
+from dataclasses import fields
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gait_keywords import CHAIN_KEYWORDS
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import crawler_env  # noqa: F401  (registers the envs)
+from crawler_env import _kernels as K
+from crawler_env import tiers
+from crawler_env._numba_cache import prune_outdated
+from crawler_env.limit_cycle import LimitCycleBatch, limit_cycles
+
+gaits = sys.modules["crawler_env.gaits"]
+CHAIN_IDS = ["crawler_env/DiscreteGait-v0", "crawler_env/DiscreteControl-v0"]
+
+
+@pytest.fixture(scope="module")
+def compiled_single():
+    """``solve_one`` runs its kernel from the first call (compiled once; the suite's search is compiled)."""
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(gaits, "COMPILE_AFTER", 0)
+        patch.setattr(gaits, "_single", {"cached": None, "solved": 0})
+        yield
+
+
+def same_batch(one: LimitCycleBatch, ref: LimitCycleBatch) -> None:
+    for f in fields(LimitCycleBatch):
+        x, y = getattr(one, f.name), getattr(ref, f.name)
+        if f.name == "special":
+            assert x == y == {}
+        elif x.dtype == object:
+            assert x.shape == y.shape and list(x) == list(y), f.name
+        else:
+            assert x.dtype == y.dtype, f.name
+            np.testing.assert_array_equal(x, y, err_msg=f.name, strict=True)
+
+
+def certified(ref: LimitCycleBatch) -> bool:
+    return bool(ref.converged[0] and ref.monotone[0] and ref.alpha[0] == ref.beta[0])
+
+
+@settings(max_examples=80, deadline=None)
+@given(
+    env_id=st.sampled_from(CHAIN_IDS),
+    keywords=CHAIN_KEYWORDS,
+    lifted=st.booleans(),
+    isotropic=st.booleans(),
+    signs=st.booleans(),
+    full_grip=st.booleans(),
+    seed=st.integers(0, 2**16),
+    slope=st.sampled_from([0.0, 0.0, 0.02, -0.1, 0.6, 1.2]),
+    friction_scale=st.sampled_from([1e-3, 0.5, 1.0, 1.0, 3.0, 1e300]),
+    mass_scale=st.sampled_from([1e-300, 0.5, 1.0, 2.0, 1e300]),
+)
+def test_one_call_gives_the_batch_limit_cycles_gives_wherever_it_certifies(
+    compiled_single, env_id, keywords, lifted, isotropic, signs, full_grip, seed, slope, friction_scale, mass_scale
+):
+    # slopes the friction cannot hold, contexts that overflow, feet lifted (grip 0) with isotropic friction
+    # and full strokes (families of cycles, as ex:dry's), grips full all period: the one call answers exactly
+    # when the ordinary path certifies one cycle, and then with its very arrays
+    if lifted:
+        keywords = {**keywords, "grip_min": 0.0}
+    if isotropic:
+        keywords = {**keywords, "mu_backward": keywords["mu_forward"]}
+    task = gym.make(env_id, **keywords).unwrapped.task
+    space, n = task.space, task.n_steps
+    rng = np.random.default_rng(seed)
+    action = rng.uniform(-1, 1, task.dim)
+    if signs:  # about half the entries at a bound: knots at full stroke, grips lifted or full
+        action = np.where(rng.random(task.dim) < 0.5, np.sign(action), action)
+    links, grips = action[: space.n_links * space.link_dim], action[space.n_links * space.link_dim :]
+    if full_grip:  # every grip 1 all period: its knots 1, or its series' mean 1 and nothing else
+        grips = np.zeros((space.n_masses, space.grip_dim))
+        grips[:, 0 if space.waveform == "smooth" else slice(None)] = 1.0
+    action = space.check_actions(np.concatenate([links, np.ravel(grips)]))
+    context = np.array([[slope, friction_scale, mass_scale]])
+    one = space.solve_one(action, context, n, task.tol)
+    try:
+        ref = limit_cycles(space.sample(action, context, n, validate=False), n, task.tol, False, False, None, False)
+    except ValueError:  # the sampled arrays overflow: only the ordinary path answers, and raises
+        assert one is None
+        return
+    if one is None:
+        assert not certified(ref)
+    else:
+        assert certified(ref)
+        same_batch(one, ref)
+
+
+@settings(max_examples=25, deadline=None)
+@given(
+    keywords=CHAIN_KEYWORDS,
+    seed=st.integers(0, 2**16),
+    reward_mode=st.sampled_from(["guaranteed", "from_state"]),
+    cost=st.sampled_from([0.0, 0.3]),
+)
+def test_a_task_scores_a_gait_alone_as_in_a_batch(compiled_single, keywords, seed, reward_mode, cost):
+    task = gym.make(
+        "crawler_env/DiscreteGait-v0", reward_mode=reward_mode, actuation_cost_weight=cost, initial_velocity=0.01, **keywords
+    ).unwrapped.task
+    rng = np.random.default_rng(seed)
+    actions = rng.uniform(-1, 1, (2, task.dim))
+    contexts = np.array([[0.02, 1.1, 0.9], [0.0, 1.0, 1.0]])
+    pair = task.evaluate(actions, contexts)  # two gaits: the ordinary path
+    alone = task.evaluate(actions[:1], contexts[:1])
+    for f in fields(alone):
+        np.testing.assert_array_equal(getattr(alone, f.name), getattr(pair, f.name)[:1], err_msg=f.name, strict=True)
+    same_batch(task.solve(actions[:1], contexts[:1]), task.solve(actions, contexts).take([0]))
+
+
+def test_the_env_step_takes_the_one_call(compiled_single):
+    env = gym.make("crawler_env/DiscreteGait-v0")
+    env.reset(seed=3)
+    space = env.unwrapped.task.space
+    calls = []
+    real = gaits._solve_chains
+
+    class Counted:  # the kernel, counted (``_compiled_single`` reads its overloads)
+        overloads = real.overloads
+
+        def __call__(self, *args):
+            calls.append(args)
+            return real(*args)
+
+    action = np.full(space.dim, 0.4, dtype=np.float32)
+    gaits._solve_chains = Counted()
+    try:
+        _, reward, *_ = env.step(action)
+    finally:
+        gaits._solve_chains = real
+    assert len(calls) == 1
+    expected = env.unwrapped.task.evaluate(np.tile(action, (2, 1)), np.tile(env.unwrapped.context, (2, 1)))
+    assert reward == expected.reward[0]
+
+
+def test_the_kernel_compiles_only_after_many_single_solves(monkeypatch):
+    # a process that solves few single gaits (a training run's checks) never compiles the kernel; one that
+    # solves many compiles it once; in the Python tier (or a rehearsal) the ordinary path runs in Python
+    class Uncompiled:
+        overloads: dict = {}
+
+    monkeypatch.setattr(gaits, "_solve_chains", Uncompiled())
+    monkeypatch.setattr(gaits, "COMPILE_AFTER", 3)
+    monkeypatch.setattr(gaits, "_single", {"cached": None, "solved": 0})
+    monkeypatch.setattr(tiers, "in_cache", lambda kernel, args: False)
+    monkeypatch.setattr(tiers, "prefers_python", lambda kernel, args: False)
+    assert [gaits._compiled_single(()) for _ in range(5)] == [False, False, False, True, True]
+    monkeypatch.setattr(gaits, "_single", {"cached": None, "solved": 0})
+    monkeypatch.setattr(tiers, "in_cache", lambda kernel, args: True)
+    assert gaits._compiled_single(())  # cached machine code loads at once
+    monkeypatch.setattr(tiers, "prefers_python", lambda kernel, args: kernel is K._attractor_block)
+    assert not gaits._compiled_single(())
+    monkeypatch.setattr(gaits, "_solve_chains", type("Compiled", (), {"overloads": {"sig": None}})())
+    assert not gaits._compiled_single(())  # compiled, but the search runs in Python: so does the whole solve
+
+
+def test_cached_code_older_than_the_kernels_it_holds_is_dropped(compiled_single, tmp_path):
+    env = gym.make("crawler_env/DiscreteGait-v0")
+    env.reset(seed=0)
+    env.step(env.action_space.sample())  # the kernel compiled or loaded: its index is in the cache
+    index = gaits._solve_chains._cache._cache_file._index_path
+    originals = [index, *_data_files(index)]
+    kept = [shutil.copy2(p, tmp_path) for p in originals]
+    try:
+        assert prune_outdated(gaits._solve_chains, [K.__file__]) == []  # written after the kernels' source
+        newest = os.stat(K.__file__).st_mtime
+        os.utime(index, (newest - 60, newest - 60))  # as if _kernels.py had been edited since
+        removed = prune_outdated(gaits._solve_chains, [K.__file__])
+        assert len(removed) == len(kept) >= 2 and not os.path.exists(index)
+    finally:
+        for copy, original in zip(kept, originals):
+            shutil.copy2(copy, original)
+        os.utime(index)  # newer than the sources again
+
+
+def _data_files(index: str) -> list[str]:
+    folder, name = os.path.split(index)
+    stem = name[: -len(".nbi")]
+    return [os.path.join(folder, f) for f in os.listdir(folder) if f.startswith(stem + ".") and f.endswith(".nbc")]
+
+
+def test_a_family_of_cycles_goes_the_ordinary_way(compiled_single):
+    # isotropic dry friction, feet lifted in turn, full strokes: a neutral family [alpha, beta] of cycles, as
+    # ex:dry's, which only the ordinary path reports (its edges, and the cycle reached from a given state)
+    keywords = dict(waveform="piecewise_linear", grip_min=0.0, knots=3, n_masses=2, mu_forward=0.3, mu_backward=0.3)
+    action = np.array([[-1.0, 0.685, -0.322, 1.0, -1.0, -1.0, 1.0, -0.018, -1.0]])
+    for mode in ("guaranteed", "from_state"):
+        task = gym.make("crawler_env/DiscreteGait-v0", reward_mode=mode, initial_velocity=0.05, **keywords).unwrapped.task
+        context = task.ranges.nominal[None]
+        assert task.space.solve_one(task.space.check_actions(action), context, task.n_steps, task.tol) is None
+        lc = task.solve(action)
+        assert lc.converged[0] and not lc.unique[0] and lc.beta[0] - lc.alpha[0] > 1e-3 and lc.message[0] == "edges searched"
+        alone, pair = task.evaluate(action), task.evaluate(np.vstack([action, action]))
+        for f in fields(alone):
+            np.testing.assert_array_equal(getattr(alone, f.name), getattr(pair, f.name)[:1], err_msg=f.name, strict=True)
