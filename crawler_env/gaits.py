@@ -669,7 +669,15 @@ class DiscreteGaitSpace:
             contexts: its checked context, shape (1, 3) (``validation.contexts``).
             n_steps: solver steps per period, checked.
             tol: the search's tolerances.
+
+        Raises:
+            ValueError: for arrays of other shapes (``GaitTask.solve`` takes any batch).
         """
+        if np.shape(actions) != (1, self.dim) or np.shape(contexts) != (1, 3):
+            raise ValueError(
+                f"solve_one takes one checked action (1, {self.dim}) and its context (1, 3), "
+                f"got {np.shape(actions)} and {np.shape(contexts)}"
+            )
         kinks = _shape_kinks(self.period, n_steps, self._grid_knots)
         tols = (tol.residual, tol.noise, tol.width, tol.max_periods)
         args = (self._split(actions), self._context_chains(contexts, n_steps), kinks, tols)

@@ -204,3 +204,11 @@ def test_a_family_of_cycles_goes_the_ordinary_way(compiled_single):
         alone, pair = task.evaluate(action), task.evaluate(np.vstack([action, action]))
         for f in fields(alone):
             np.testing.assert_array_equal(getattr(alone, f.name), getattr(pair, f.name)[:1], err_msg=f.name, strict=True)
+
+
+def test_one_call_refuses_other_shapes():
+    task = gym.make("crawler_env/DiscreteGait-v0").unwrapped.task
+    action, context = np.zeros((1, task.dim)), task.ranges.nominal[None]
+    for a, c in ((action[0], context), (np.zeros((2, task.dim)), np.tile(context, (2, 1))), (action, context[0])):
+        with pytest.raises(ValueError, match="solve_one takes one checked action"):
+            task.space.solve_one(a, c, task.n_steps, task.tol)
