@@ -116,7 +116,11 @@ def test_a_task_scores_a_gait_alone_as_in_a_batch(compiled_single, keywords, see
     alone = task.evaluate(actions[:1], contexts[:1])
     for f in fields(alone):
         np.testing.assert_array_equal(getattr(alone, f.name), getattr(pair, f.name)[:1], err_msg=f.name, strict=True)
-    same_batch(task.solve(actions[:1], contexts[:1]), task.solve(actions, contexts).take([0]))
+    bounded = task.solve(actions, contexts)
+    bounded = bool(np.all(np.isfinite(bounded.v_minus) & np.isfinite(bounded.v_plus)))  # else strict raises
+    for strict, from_rest in [(False, False), (False, True)] + [(True, True)] * bounded:
+        one = task.solve(actions[:1], contexts[:1], from_rest=from_rest, strict=strict)  # neither changes a certified gait
+        same_batch(one, task.solve(actions, contexts, from_rest=from_rest, strict=strict).take([0]))
 
 
 def test_the_env_step_takes_the_one_call(compiled_single):
