@@ -390,9 +390,16 @@ def _solve_chains(coeffs, chains, kinks, tol):
     return arrays.finite, summary, out
 
 
-# it holds the machine code of the sampler's, the bounds' and the search's kernels, which numba's cache does not
-# check: a newer ``_kernels`` or ``models`` recompiles it
-prune_outdated(_solve_chains, [K.__file__, chain_row.py_func.__code__.co_filename])
+def _prune_outdated_kernels() -> None:
+    """Drop the cached code of this module's kernels that hold other files' kernels, where those files are
+    newer (``_numba_cache.prune_outdated``: numba checks only a kernel's own file): the sampler inlines
+    ``models.chain_row``, the one call holds the sampler's, the bounds' and the search's machine code."""
+    models = chain_row.py_func.__code__.co_filename
+    prune_outdated(_sample_block, [models])
+    prune_outdated(_solve_chains, [K.__file__, models])
+
+
+_prune_outdated_kernels()  # before any of them is loaded from the cache
 
 COMPILE_AFTER = 1000
 """Single gaits a process solves through ``limit_cycles`` before it compiles ``_solve_chains`` (4-5 s, once

@@ -188,6 +188,25 @@ def test_cached_code_older_than_the_kernels_it_holds_is_dropped(compiled_single,
         os.utime(index)  # newer than the sources again
 
 
+def test_the_sampler_is_recompiled_after_an_edit_of_the_chain_it_inlines(tmp_path):
+    space = gym.make("crawler_env/DiscreteGait-v0").unwrapped.task.space
+    space.sample(np.zeros(space.dim))  # the sampler compiled or loaded: its index is in the cache
+    index = gaits._sample_block._cache._cache_file._index_path
+    originals = [index, *_data_files(index)]
+    kept = [shutil.copy2(p, tmp_path) for p in originals]
+    try:
+        gaits._prune_outdated_kernels()
+        assert os.path.exists(index)  # written after models.py
+        newest = os.stat(sys.modules["crawler_env.models"].__file__).st_mtime
+        os.utime(index, (newest - 60, newest - 60))  # as if models.py (chain_row) had been edited since
+        gaits._prune_outdated_kernels()
+        assert not any(os.path.exists(p) for p in originals)
+    finally:
+        for copy, original in zip(kept, originals):
+            shutil.copy2(copy, original)
+        os.utime(index)  # newer than the sources again
+
+
 def _data_files(index: str) -> list[str]:
     folder, name = os.path.split(index)
     stem = name[: -len(".nbi")]
