@@ -48,7 +48,7 @@ def main() -> None:
     env.reset(seed=0)
     ordinary = gym.make("crawler_env/DiscreteGait-v0")
     ordinary.reset(seed=0)
-    object.__setattr__(ordinary.unwrapped.task.space, "solve_one", lambda *args: None)  # this env's gaits never in one call
+    object.__setattr__(ordinary.unwrapped.task.space, "solve_certified", lambda *args: None)  # its gaits the ordinary way
     crawler_env.gaits.COMPILE_AFTER = 0
     env.step(acts[0][0])  # the one call compiled (or loaded from the cache)
     env.reset()

@@ -19,7 +19,8 @@ The kernel's own parts are timed beside them (one thread): the per-gait table fi
 path runs twice: the kernel alone on prebuilt arrays (``ce.limit_cycles`` of a ``SampledCrawler``;
 its bounds and tables are cached on the batch, so each repeat solves a copy without them, as a new
 batch is solved: bounds, tables, search and verdict), and what an env pays (``GaitTask.solve``:
-decode, sample, solve), each on one thread and on every thread numba has.
+decode, sample, solve, each gait in turn in compiled code: ``DiscreteGaitSpace.solve_certified``), each on one
+thread and on every thread numba has.
 
     python benchmarks/bench_floor.py [--gaits 2000] [--steps 512] [--periods 2.15] [--repeats 5]
 """
@@ -35,6 +36,7 @@ from numba import njit
 from timing import uncached  # benchmarks/timing.py (the script's folder is on sys.path)
 
 import crawler_env as ce
+import crawler_env.gaits
 from crawler_env import _kernels
 from crawler_env.gaits import DiscreteGaitSpace
 from crawler_env.tasks import GaitTask
@@ -157,6 +159,7 @@ def main() -> None:
     fill_only(raw, 4)
     _kernels.summarize(raw)
     ce.limit_cycles(sampled.select(np.arange(4)), args.steps)
+    crawler_env.gaits.COMPILE_AFTER = 0  # the task's gaits in compiled code throughout from the first call
     task.solve(actions[:4])
     all_threads = numba.get_num_threads()
     G = args.gaits

@@ -269,34 +269,61 @@ def _sample_block(start, stop, coeffs, chains, out):
     n_steps, n = out.w.shape[1], out.w.shape[2]
     links = np.empty((n_steps + 1, n - 1))
     grips = np.empty((n_steps, n))
-    total = 0.0
-    for m in chains.masses:  # in order, as numpy's pairwise ``sum`` would not (both tiers: ``tiers``)
-        total += m
+    total = _total(chains.masses)
     for b in range(start, stop):
-        _decode_one(coeffs[0][b], coeffs[1][b], chains, links, grips)
-        for k in range(n_steps + 1):
-            chain_row(links[k], chains.masses, total, out.z[b, k])
-        full_plus, full_minus = chains.mu_plus[b], chains.mu_minus[b]
-        w, mu_p, mu_m = out.w[b], out.mu_plus[b], out.mu_minus[b]
-        finite = np.isfinite(full_plus) and np.isfinite(full_minus)
-        finite = finite and np.isfinite(chains.load[b]) and np.isfinite(chains.mass[b])
-        for k in range(n_steps):
-            # scalar loops: whole-array expressions here cost a second of compilation
-            h = chains.h[k]
-            out.load[b, k] = chains.load[b]
-            out.h[b, k] = h
-            for i in range(n):
-                w[k, i] = (out.z[b, k + 1, i] - out.z[b, k, i]) / h
-                finite = finite and np.isfinite(w[k, i])
-                mu_p[k, i] = full_plus * grips[k, i]
-                mu_m[k, i] = full_minus * grips[k, i]
-                out.zero[b, k, i] = 0.0
-                out.psi_scale[b, k, i] = 1.0
-        for i in range(n):  # an unused Stribeck table per contact, as ``build_sampled`` pads it
-            out.psi_u[b, i, 0], out.psi_u[b, i, 1] = -1.0, 1.0
-            out.psi_v[b, i, 0], out.psi_v[b, i, 1] = 0.0, 0.0
-        out.period[b] = chains.period
-        out.finite[b] = 1.0 if finite else 0.0
+        _sample_gait(b, b, coeffs, chains, out, links, grips, total)
+        _constants(b, out)
+
+
+@njit(cache=True, inline="always")
+def _total(masses):
+    """The masses' sum, in order, as numpy's pairwise ``sum`` would not (both tiers: ``tiers``)."""
+    total = 0.0
+    for m in masses:
+        total += m
+    return total
+
+
+@njit(cache=True, nogil=True)
+def _sample_gait(b, row, coeffs, chains, out, links, grips, total):
+    """Gait b's arrays of ``_ChainArrays`` that depend on the gait into row ``row`` of ``out`` (the constant
+    ones: ``_constants``), with ``links`` (N + 1, n - 1) and ``grips`` (N, n) as scratch and ``total`` the
+    masses' sum."""
+    n_steps, n = out.w.shape[1], out.w.shape[2]
+    _decode_one(coeffs[0][b], coeffs[1][b], chains, links, grips)
+    for k in range(n_steps + 1):
+        chain_row(links[k], chains.masses, total, out.z[row, k])
+    full_plus, full_minus = chains.mu_plus[b], chains.mu_minus[b]
+    w, mu_p, mu_m = out.w[row], out.mu_plus[row], out.mu_minus[row]
+    finite = np.isfinite(full_plus) and np.isfinite(full_minus)
+    finite = finite and np.isfinite(chains.load[b]) and np.isfinite(chains.mass[b])
+    for k in range(n_steps):
+        # scalar loops: whole-array expressions here cost a second of compilation
+        h = chains.h[k]
+        out.load[row, k] = chains.load[b]
+        out.h[row, k] = h
+        for i in range(n):
+            w[k, i] = (out.z[row, k + 1, i] - out.z[row, k, i]) / h
+            finite = finite and np.isfinite(w[k, i])
+            mu_p[k, i] = full_plus * grips[k, i]
+            mu_m[k, i] = full_minus * grips[k, i]
+    out.period[row] = chains.period
+    out.finite[row] = 1.0 if finite else 0.0
+
+
+@njit(cache=True, nogil=True)
+def _constants(row, out):
+    """Row ``row``'s arrays of ``_ChainArrays`` that are the same for every chain gait: no viscous part, a
+    unit Stribeck scale and an unused Stribeck table per contact (knots -1, 1; values 0), as
+    ``build_sampled`` pads it."""
+    n_steps, n = out.w.shape[1], out.w.shape[2]
+    for k in range(n_steps):
+        for i in range(n):
+            out.zero[row, k, i] = 0.0
+            out.psi_scale[row, k, i] = 1.0
+    for i in range(n):
+        out.psi_u[row, i, 0], out.psi_u[row, i, 1] = -1.0, 1.0
+        out.psi_v[row, i, 0], out.psi_v[row, i, 1] = 0.0, 0.0
 
 
 class _ChainArrays(NamedTuple):
@@ -331,63 +358,77 @@ class _ChainArrays(NamedTuple):
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def _solve_chains(coeffs, chains, kinks, tol):
-    """A batch of chain gaits sampled (``_sample_block``), bounded (``_kernels._summary_block``) and searched
-    from rest (``_kernels._attractor_block``) in one call on one thread: the arrays ``sample`` and
-    ``limit_cycles`` compute for them, bit for bit, without the Python between the kernels (what a single
-    gait's solve spends most of its time in: ``DiscreteGaitSpace.solve_one``).
+def _solve_chain_block(start, stop, coeffs, chains, kinks, tol, finite, summary, out):
+    """Chain gaits ``start ... stop - 1`` of a batch, each sampled (``_sample_gait``), bounded
+    (``_kernels._summary_block``) and searched from rest (``_kernels._attractor_block``) in turn, in one scratch
+    gait whose arrays stay in cache: the arrays ``sample`` and ``limit_cycles`` compute for them, bit for bit
+    (the same kernels, on a batch of one), without the Python between the kernels nor a batch's arrays in
+    memory; run on every thread by ``_threads.run_blocks`` (``DiscreteGaitSpace.solve_certified``).
 
     Args:
         coeffs: the gaits' coefficients ``(links (B, n - 1, D), grips (B, n, Dg))``.
         chains: the space's ``_Chains`` of these gaits.
         kinks: the shape's kinks at the step starts, (N,) bool (``_shape_kinks``).
         tol: ``Tolerances``' ``(residual, noise, width, max_periods)``.
-
-    Returns:
-        ``(finite, summary, attractor)``, per gait: 1.0 where its arrays are finite (``_ChainArrays``; a gait
-        that is not is neither bounded nor searched), its ``_kernels.Summary`` and its
-        ``_kernels.AttractorBatch`` row, which has status -1 where the gait was not searched (not finite,
-        a dissipation bound missing, or not monotone: ``limit_cycles`` reports those).
+        finite: out, per gait 1.0 where its arrays are finite (``_ChainArrays``; a gait that is not is neither
+            bounded nor searched), else 0.0, (B,).
+        summary: out, the gaits' ``_kernels.Summary`` (fields (B,), ``far_force`` (B, 2)).
+        out: out, the gaits' ``_kernels.AttractorBatch``, with status -1 where the gait was not searched (not
+            finite, a dissipation bound missing, or not monotone: ``limit_cycles`` reports those).
     """
-    B = coeffs[0].shape[0]
     N, n = chains.h.shape[0], chains.masses.shape[0]
-    steps = (B, N, n)
+    one = (1, N, n)
     # scalar loops and np.empty only: a slice assignment or np.zeros costs this kernel seconds of compilation
     arrays = _ChainArrays(
-        np.empty((B, N + 1, n)), np.empty(steps), np.empty(steps), np.empty(steps), np.empty((B, N)), np.empty((B, N)),
-        np.empty(steps), np.empty(steps), np.empty(B), np.empty(B), np.empty((B, n, 2)), np.empty((B, n, 2)),
+        np.empty((1, N + 1, n)), np.empty(one), np.empty(one), np.empty(one), np.empty((1, N)), np.empty((1, N)),
+        np.empty(one), np.empty(one), np.empty(1), np.empty(1), np.empty((1, n, 2)), np.empty((1, n, 2)),
     )  # fmt: skip
-    kink = np.empty((B, N), dtype=np.bool_)
-    psi_n = np.empty((B, n), dtype=np.int64)
-    for b in range(B):
-        _sample_block(b, b + 1, coeffs, chains, arrays)
-        for k in range(N):
-            kink[b, k] = kinks[k]
-        for i in range(n):
-            psi_n[b, i] = 0
-    no_ramps = np.empty((B, N, 0))
-    # ``dry_point_batch``'s batch: point contacts with dry friction only (the plain path)
+    kink = np.empty((1, N), dtype=np.bool_)
+    for k in range(N):
+        kink[0, k] = kinks[k]
+    psi_n = np.empty((1, n), dtype=np.int64)
+    for i in range(n):
+        psi_n[0, i] = 0
+    mass = np.empty(1)
+    no_ramps = np.empty((1, N, 0))
+    # ``dry_point_batch``'s batch of one: point contacts with dry friction only (the plain path)
     raw = K.Raw(
-        arrays.period, chains.mass, arrays.load, arrays.w, arrays.mu_plus, arrays.mu_minus, arrays.zero, arrays.zero,
+        arrays.period, mass, arrays.load, arrays.w, arrays.mu_plus, arrays.mu_minus, arrays.zero, arrays.zero,
         arrays.psi_scale, arrays.psi_u, arrays.psi_v, psi_n, no_ramps, no_ramps, no_ramps, no_ramps, arrays.h, kink, None,
         None,
     )  # fmt: skip
-    summary = K.Summary(np.empty(B), np.empty(B), np.empty((B, 2)), np.empty(B), np.empty(B, dtype=np.bool_))
-    searches = K.Searches(np.empty(B), np.empty(B), np.empty(B), np.empty(B), np.empty(B), np.empty(B), tol[3])
-    ints = np.empty((2, B), dtype=np.int64)
-    out = K.AttractorBatch(np.empty(B), np.empty(B), np.empty(B), np.empty(B), np.empty(B), np.empty(B), ints[0], ints[1])
-    for b in range(B):
+    links = np.empty((N + 1, n - 1))
+    grips = np.empty((N, n))
+    total = _total(chains.masses)
+    bounds = K.Summary(np.empty(1), np.empty(1), np.empty((1, 2)), np.empty(1), np.empty(1, dtype=np.bool_))
+    search = K.Searches(np.empty(1), np.empty(1), np.empty(1), np.empty(1), np.empty(1), np.empty(1), tol[3])
+    ints = np.empty((2, 1), dtype=np.int64)
+    found = K.AttractorBatch(np.empty(1), np.empty(1), np.empty(1), np.empty(1), np.empty(1), np.empty(1), ints[0], ints[1])
+    # the scratch gait's rows as int64 values: literal 0 and 1 would compile second sampler, bounds and search kernels
+    first = start - start
+    last = first + 1
+    _constants(first, arrays)
+    for b in range(start, stop):
+        _sample_gait(b, first, coeffs, chains, arrays, links, grips, total)
+        mass[0] = chains.mass[b]
+        finite[b] = arrays.finite[0]
         out.status[b] = -1
-        if arrays.finite[b] == 0.0:
+        if arrays.finite[0] == 0.0:
             continue
-        K._summary_block(b, b + 1, raw, summary)
-        scale = summary.velocity_scale[b]
-        searches.v_start[b] = 0.0
-        searches.v_lo[b], searches.v_hi[b] = summary.v_minus[b], summary.v_plus[b]
-        searches.v_tol[b], searches.g_tol[b], searches.width_tol[b] = tol[0] * scale, tol[1] * scale, tol[2] * scale
-        if np.isfinite(summary.v_minus[b]) and np.isfinite(summary.v_plus[b]) and summary.monotone[b]:
-            K._attractor_block(b, b + 1, searches, raw, out)
-    return arrays.finite, summary, out
+        K._summary_block(first, last, raw, bounds)
+        lo, hi, scale = bounds.v_minus[0], bounds.v_plus[0], bounds.velocity_scale[0]
+        summary.v_minus[b], summary.v_plus[b], summary.velocity_scale[b] = lo, hi, scale
+        summary.far_force[b, 0], summary.far_force[b, 1] = bounds.far_force[0, 0], bounds.far_force[0, 1]
+        summary.monotone[b] = bounds.monotone[0]
+        if not (np.isfinite(lo) and np.isfinite(hi) and bounds.monotone[0]):
+            continue
+        search.v_start[0], search.v_lo[0], search.v_hi[0] = 0.0, lo, hi
+        search.v_tol[0], search.g_tol[0], search.width_tol[0] = tol[0] * scale, tol[1] * scale, tol[2] * scale
+        K._attractor_block(first, last, search, raw, found)
+        out.alpha[b], out.beta[b] = found.alpha[0], found.beta[0]
+        out.dx_alpha[b], out.dx_beta[b] = found.dx_alpha[0], found.dx_beta[0]
+        out.derivative[b], out.residual[b] = found.derivative[0], found.residual[0]
+        out.periods[b], out.status[b] = found.periods[0], found.status[0]
 
 
 def _prune_outdated_kernels() -> None:
@@ -396,34 +437,39 @@ def _prune_outdated_kernels() -> None:
     ``models.chain_row``, the one call holds the sampler's, the bounds' and the search's machine code."""
     models = chain_row.py_func.__code__.co_filename
     prune_outdated(_sample_block, [models])
-    prune_outdated(_solve_chains, [K.__file__, models])
+    prune_outdated(_solve_chain_block, [K.__file__, models])
 
 
 _prune_outdated_kernels()  # before any of them is loaded from the cache
 
 COMPILE_AFTER = 1000
-"""Single gaits a process solves through ``limit_cycles`` before it compiles ``_solve_chains`` (4-5 s, once
-per install: then cached): a few single evaluations (a training run's checks) never pay for it, an env
-stepped a gait at a time does, after a fraction of a second of its steps."""
+"""Chain gaits a process solves through ``limit_cycles`` before it compiles ``_solve_chain_block`` (4-6 s, once
+per install: then cached): a few evaluations (a training run's checks) never pay for it, a run that solves
+thousands of gaits does, after a fraction of a second of them."""
 
-_single = {"cached": None, "solved": 0}
+_fused = {"cached": None, "solved": 0}
 
 
-def _compiled_single(args: tuple) -> bool:
-    """Whether ``solve_one`` runs ``_solve_chains(*args)``: never while the ordinary path's search would run in
-    Python (``tiers``: a process within its budget that has not compiled the search, or a rehearsal, which
-    records the ordinary path's calls), so that the Python tier stays what it was; else where the kernel has
-    machine code, in memory or in numba's cache, or once this process has solved ``COMPILE_AFTER`` single
-    gaits the other way."""
+def _compiled_fused(args: tuple, n_gaits: int) -> bool:
+    """Whether ``solve_certified`` runs ``_solve_chain_block(*args)`` (args: its whole argument list) on a
+    batch of ``n_gaits``. As every kernel (``tiers``): where it has machine code, in memory or in numba's cache
+    (which holds the search's too: nothing to compile); not while it has none and the process is within its
+    Python budget (the ordinary path then runs in Python, as it did). Beyond that budget, where it would have to
+    compile (3-6 s, once per install), only once this process has solved ``COMPILE_AFTER`` chain gaits the
+    ordinary way with the search compiled. (A rehearsal records the kernel instead: ``tiers.record``.)"""
+    if tiers.prefers_python(_solve_chain_block, args):
+        return False
+    if _solve_chain_block.overloads:
+        return True
+    if _fused["cached"] is None:  # numba's index, read once per process
+        _fused["cached"] = tiers.in_cache(_solve_chain_block, args)
+    if _fused["cached"]:
+        return True
     # no argument types: only machine code in memory (or no budget) makes the search run compiled
     if tiers.prefers_python(K._attractor_block, ()):
         return False
-    if _solve_chains.overloads:
-        return True
-    if _single["cached"] is None:  # numba's index, read once per process
-        _single["cached"] = tiers.in_cache(_solve_chains, args)
-    _single["solved"] += 1
-    return _single["cached"] or _single["solved"] > COMPILE_AFTER
+    _fused["solved"] += n_gaits
+    return _fused["solved"] > COMPILE_AFTER
 
 
 @dataclass(frozen=True)
@@ -664,12 +710,56 @@ class DiscreteGaitSpace:
             out.h, kink,
         )  # fmt: skip
 
+    def solve_certified(
+        self, actions: np.ndarray, contexts: np.ndarray, n_steps: int, tol: Tolerances
+    ) -> tuple[LimitCycleBatch, np.ndarray] | None:
+        """The ``limit_cycles`` batch of these gaits where each is sampled, bounded and searched in compiled
+        code, one gait after another on every thread (``_solve_chain_block``: no batch of arrays, no Python
+        between the kernels), with the mask of the gaits whose search certified a unique cycle (the common
+        case). The other gaits' rows hold nothing yet: the caller solves them the ordinary way (``sample``,
+        ``limit_cycles``), which gives every other outcome and every error, and writes them in
+        (``LimitCycleBatch.put``). None while the kernel has no machine code and this process has solved
+        fewer than ``COMPILE_AFTER`` chain gaits, and while the search runs in Python (``tiers``).
+
+        Args:
+            actions: checked actions, shape (B, d) (``check_actions``).
+            contexts: their checked contexts, shape (B, 3) (``validation.contexts``).
+            n_steps: solver steps per period, checked.
+            tol: the search's tolerances.
+
+        Returns:
+            ``(batch, certified)``: a ``LimitCycleBatch`` of B gaits and a bool mask (B,), or None.
+
+        Raises:
+            ValueError: for arrays of other shapes.
+        """
+        B = np.shape(actions)[0] if np.ndim(actions) == 2 else -1
+        if np.shape(actions) != (B, self.dim) or np.shape(contexts) != (B, 3):
+            raise ValueError(
+                f"solve_certified takes checked actions (B, {self.dim}) and their contexts (B, 3), "
+                f"got {np.shape(actions)} and {np.shape(contexts)}"
+            )
+        kinks = _shape_kinks(self.period, n_steps, self._grid_knots)
+        tols = (tol.residual, tol.noise, tol.width, tol.max_periods)
+        chains = self._context_chains(contexts, n_steps)
+        finite = np.empty(B)
+        summary = K.Summary(np.empty(B), np.empty(B), np.empty((B, 2)), np.empty(B), np.empty(B, dtype=np.bool_))
+        floats, ints = np.empty((6, B)), np.empty((2, B), dtype=np.int64)  # rows: two allocations, not eight
+        out = K.AttractorBatch(*floats, *ints)
+        args = (self._split(actions), chains, kinks, tols, finite, summary, out)
+        if B == 0 or tiers.record(_solve_chain_block, (0, B, *args)) or not _compiled_fused((0, B, *args), B):
+            return None  # (a warm-up's rehearsal records the kernel, and compiles it: ``envs.warmup``)
+        if B == 1:  # no thread to start
+            _solve_chain_block(0, 1, *args)
+        else:
+            if not _solve_chain_block.overloads:
+                _solve_chain_block(0, 0, *args)  # compiled (or loaded) once, here, not by every thread
+            run_blocks(_solve_chain_block, B, args, per_thread=4)
+        return certified_batch(finite, summary, out, self.period, chains.h.shape[0])
+
     def solve_one(self, actions: np.ndarray, contexts: np.ndarray, n_steps: int, tol: Tolerances) -> LimitCycleBatch | None:
-        """The ``limit_cycles`` batch of one gait, sampled, bounded and searched in one compiled call
-        (``_solve_chains``), where that call certifies a unique cycle (the common case); None otherwise,
-        and the caller solves the gait the ordinary way (``sample``, ``limit_cycles``), which gives every
-        other outcome and every error. Also None while the call has no machine code and this process has
-        solved fewer than ``COMPILE_AFTER`` single gaits, and while the search runs in Python (``tiers``).
+        """``solve_certified`` of one gait: its batch where the search certified a unique cycle, else None
+        (the caller solves it the ordinary way).
 
         Args:
             actions: one checked action, shape (1, d) (``check_actions``).
@@ -685,15 +775,8 @@ class DiscreteGaitSpace:
                 f"solve_one takes one checked action (1, {self.dim}) and its context (1, 3), "
                 f"got {np.shape(actions)} and {np.shape(contexts)}"
             )
-        kinks = _shape_kinks(self.period, n_steps, self._grid_knots)
-        tols = (tol.residual, tol.noise, tol.width, tol.max_periods)
-        args = (self._split(actions), self._context_chains(contexts, n_steps), kinks, tols)
-        if not _compiled_single(args):
-            return None
-        finite, summary, attractor = _solve_chains(*args)
-        if finite[0] == 0.0:  # (``sample`` raises, with the reason)
-            return None
-        return certified_batch(summary, attractor, self.period, args[1].h.shape[0])
+        got = self.solve_certified(actions, contexts, n_steps, tol)
+        return got[0] if got is not None and got[1][0] else None
 
     def actuation_cost(self, actions: np.ndarray, n_steps: int = DEFAULT_STEPS) -> np.ndarray:
         """Mean over the period of ``sum_j (l_j' / (stroke / T))^2`` (dimensionless), shape (B,)."""

@@ -296,6 +296,18 @@ class LimitCycleBatch:
         arrays = {f.name: getattr(self, f.name)[idx] for f in fields(LimitCycleBatch) if f.name != "special"}
         return LimitCycleBatch(**arrays, special=special)
 
+    def put(self, idx: np.ndarray, other: LimitCycleBatch) -> None:
+        """Write batch ``other``'s gaits into rows ``idx`` (integer indices, shape (len(other),)), in place."""
+        idx = np.asarray(idx, dtype=np.int64)
+        if idx.shape != (len(other),):
+            raise ValueError(f"put needs one row per gait of the other batch ({len(other)}), got {idx.shape}")
+        for f in fields(LimitCycleBatch):
+            if f.name != "special":
+                getattr(self, f.name)[idx] = getattr(other, f.name)
+        for g in idx.tolist():
+            self.special.pop(g, None)
+        self.special.update({int(idx[j]): item for j, item in other.special.items()})
+
     @staticmethod
     def concatenate(parts: Sequence[LimitCycleBatch]) -> LimitCycleBatch:
         """One batch from several, in order (one batch comes back as it is: no copy of its arrays)."""
@@ -478,42 +490,51 @@ def _monotone(
                 r.average_velocity[g] = rep.average_velocity[0]
 
 
-def certified_batch(summary: K.Summary, out: K.AttractorBatch, period: float, n_steps: int) -> LimitCycleBatch | None:
-    """The batch ``limit_cycles(..., strict=False)`` returns for one gait, from its bounds (``summary``) and
-    its search from rest (``out``), where the search certified one cycle: a monotone gait with both
-    dissipation bounds whose search finished with ``alpha == beta`` (its probes closed the window). None for
-    any other outcome: ``limit_cycles`` then solves the gait, and only it reports, refines or re-checks.
+def certified_batch(
+    finite: np.ndarray, summary: K.Summary, out: K.AttractorBatch, period: float, n_steps: int
+) -> tuple[LimitCycleBatch, np.ndarray]:
+    """The batch ``limit_cycles(..., strict=False)`` returns for B gaits where their search certified one cycle,
+    from each gait's finiteness, bounds (``summary``) and search from rest (``out``), and the mask of those
+    gaits: monotone, finite, with both dissipation bounds, their search finished with ``alpha == beta`` (its
+    probes closed the window). The other rows hold placeholders: ``limit_cycles`` solves those gaits, and
+    only it reports, refines or re-checks (``LimitCycleBatch.put``).
 
     Args:
-        summary, out: one gait's ``_kernels.Summary`` and ``_kernels.AttractorBatch``, fields of shape (1,).
-        period: its period, s.
-        n_steps: its steps per period (the sampled batch's).
+        finite: per gait 1.0 where its arrays are finite, (B,).
+        summary, out: the gaits' ``_kernels.Summary`` and ``_kernels.AttractorBatch``, fields of shape (B,).
+        period: their period, s.
+        n_steps: their steps per period (the sampled batch's).
+
+    Returns:
+        ``(batch, certified)``, certified a bool mask (B,).
     """
-    a = out.alpha[0]
-    certified = out.status[0] == K.STATUS_OK and np.isfinite(a) and a == out.beta[0]
-    if not (certified and summary.monotone[0] and np.isfinite(summary.v_minus[0]) and np.isfinite(summary.v_plus[0])):
-        return None
+    a = out.alpha
+    with np.errstate(invalid="ignore"):  # the rows of gaits that were not searched hold anything
+        certified = (finite == 1.0) & (out.status == K.STATUS_OK) & np.isfinite(a) & (a == out.beta)
+        certified &= summary.monotone & np.isfinite(summary.v_minus) & np.isfinite(summary.v_plus)
+    B = a.shape[0]
     # the fields ``_unsolved`` and ``_monotone`` give such a gait: unique (its width 0 is below any width tolerance),
     # nothing to refine or re-check
     velocity_low = out.dx_alpha / period
-    return LimitCycleBatch(
-        alpha=out.alpha,
+    batch = LimitCycleBatch(
+        alpha=a,
         beta=out.beta,
-        unique=np.ones(1, dtype=bool),
+        unique=certified.copy(),
         average_velocity=velocity_low.copy(),
         velocity_low=velocity_low,
         velocity_high=out.dx_beta / period,
         derivative=out.derivative,
         residual=out.residual,
         periods=out.periods,
-        converged=np.ones(1, dtype=bool),
+        converged=certified.copy(),
         v_minus=summary.v_minus,
         v_plus=summary.v_plus,
-        n_steps=np.full(1, n_steps, dtype=np.int64),
+        n_steps=np.full(B, n_steps, dtype=np.int64),
         monotone=summary.monotone,
-        message=np.full(1, _CERTIFIED, dtype=object),
+        message=np.full(B, _CERTIFIED, dtype=object),
         status=out.status,
     )
+    return batch, certified
 
 
 def contraction_bound(sampled: SampledCrawler) -> np.ndarray:

@@ -40,9 +40,10 @@ more runs its chunks on every thread at once, ``_threads.run_tasks``)."""
 class GaitSpace(Protocol):
     """What a task needs of a gait parameterisation: actions in ``[-1, 1]^dim`` -> crawlers.
 
-    A space may also have ``solve_one(actions (1, dim), contexts (1, 3), n_steps, tol)``, checked arguments,
-    returning the ``LimitCycleBatch`` that ``sample`` and ``limit_cycles`` give that gait, or None where it
-    cannot (``DiscreteGaitSpace.solve_one``): a task solves a single gait through it first.
+    A space may also have ``solve_certified(actions (B, dim), contexts (B, 3), n_steps, tol)``, checked
+    arguments, returning the ``LimitCycleBatch`` that ``sample`` and ``limit_cycles`` give the gaits whose
+    search it certified and a mask of them, or None where it cannot (``DiscreteGaitSpace.solve_certified``):
+    a task solves its gaits through it first, and the others the ordinary way.
     """
 
     period: float
@@ -323,11 +324,18 @@ class GaitTask:
 
     def _solve(self, a: np.ndarray, ctx: np.ndarray, from_rest: bool, strict: bool, tol: Tolerances) -> LimitCycleBatch:
         """``solve`` of validated actions (B, dim) and contexts (B, 3)."""
-        one = getattr(self.space, "solve_one", None)  # an optional hook: one gait in one compiled call
-        if one is not None and a.shape[0] == 1:
-            lc = one(a, ctx, self.n_steps, tol)
-            if lc is not None:
-                return lc
+        fused = getattr(self.space, "solve_certified", None)  # an optional hook: gaits in compiled code throughout
+        got = fused(a, ctx, self.n_steps, tol) if fused is not None else None
+        if got is None:
+            return self._solve_sampled(a, ctx, from_rest, strict, tol)
+        lc, certified = got
+        rest = np.flatnonzero(~certified)
+        if rest.size:  # every outcome but a certified cycle, and every error, the ordinary way
+            lc.put(rest, self._solve_sampled(a[rest], ctx[rest], from_rest, strict, tol))
+        return lc
+
+    def _solve_sampled(self, a: np.ndarray, ctx: np.ndarray, from_rest: bool, strict: bool, tol: Tolerances) -> LimitCycleBatch:
+        """``_solve`` through sampled batches (``sample``, ``limit_cycles``)."""
 
         def chunk(rows: tuple[int, int]) -> LimitCycleBatch:
             acts, ctxs = a[rows[0] : rows[1]], ctx[rows[0] : rows[1]]

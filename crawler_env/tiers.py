@@ -33,7 +33,7 @@ from types import FunctionType
 import numpy as np
 from numba.core.dispatcher import Dispatcher
 
-__all__ = ["interpret_seconds", "set_interpret_seconds", "rehearsal", "in_cache", "has_cached_code", "reread_cache"]
+__all__ = ["interpret_seconds", "set_interpret_seconds", "rehearsal", "record", "in_cache", "has_cached_code", "reread_cache"]
 
 ENV_VAR = "CRAWLER_ENV_INTERPRET_SECONDS"
 _DEFAULT_SECONDS = 5.0
@@ -208,6 +208,18 @@ def rehearsal() -> Iterator[dict[Dispatcher, tuple]]:
         yield calls
     finally:
         _recorded = None
+
+
+def record(kernel: Dispatcher, args: tuple) -> bool:
+    """In a ``rehearsal``, record ``kernel``'s arguments (if it is its first call) without running it: a kernel
+    the rehearsed code would run only compiled, and which a warm-up should compile all the same. True in a
+    rehearsal (the caller then takes the path it takes without that kernel), else False."""
+    recording = _recorded
+    if recording is None:
+        return False
+    with _lock:
+        recording.setdefault(kernel, args)
+    return True
 
 
 def interpreted(kernel: Dispatcher, args: tuple) -> object:

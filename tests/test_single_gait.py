@@ -1,5 +1,6 @@
-"""One gait in one compiled call (``DiscreteGaitSpace.solve_one``): what ``sample`` and ``limit_cycles`` give
-it, field for field, wherever its search certifies one cycle, and the ordinary path everywhere else."""
+"""Chain gaits sampled, bounded and searched in compiled code throughout (``DiscreteGaitSpace.solve_certified``,
+``solve_one``): what ``sample`` and ``limit_cycles`` give each gait, field for field, wherever its search certifies
+one cycle, and the ordinary path everywhere else, alone or in a batch."""
 
 from __future__ import annotations
 
@@ -27,10 +28,10 @@ CHAIN_IDS = ["crawler_env/DiscreteGait-v0", "crawler_env/DiscreteControl-v0"]
 
 @pytest.fixture(scope="module")
 def compiled_single():
-    """``solve_one`` runs its kernel from the first call (compiled once; the suite's search is compiled)."""
+    """``solve_certified`` runs its kernel from the first call (compiled once; the suite's search is compiled)."""
     with pytest.MonkeyPatch.context() as patch:
         patch.setattr(gaits, "COMPILE_AFTER", 0)
-        patch.setattr(gaits, "_single", {"cached": None, "solved": 0})
+        patch.setattr(gaits, "_fused", {"cached": None, "solved": 0})
         yield
 
 
@@ -46,8 +47,19 @@ def same_batch(one: LimitCycleBatch, ref: LimitCycleBatch) -> None:
             np.testing.assert_array_equal(x, y, err_msg=f.name, strict=True)
 
 
-def certified(ref: LimitCycleBatch) -> bool:
-    return bool(ref.converged[0] and ref.monotone[0] and ref.alpha[0] == ref.beta[0])
+def certified(ref: LimitCycleBatch, g: int = 0) -> bool:
+    return bool(ref.converged[g] and ref.monotone[g] and ref.alpha[g] == ref.beta[g])
+
+
+def draw_action(space, rng, signs: bool, full_grip: bool) -> np.ndarray:
+    action = rng.uniform(-1, 1, space.dim)
+    if signs:  # about half the entries at a bound: knots at full stroke, grips lifted or full
+        action = np.where(rng.random(space.dim) < 0.5, np.sign(action), action)
+    links, grips = action[: space.n_links * space.link_dim], action[space.n_links * space.link_dim :]
+    if full_grip:  # every grip 1 all period: its knots 1, or its series' mean 1 and nothing else
+        grips = np.zeros((space.n_masses, space.grip_dim))
+        grips[:, 0 if space.waveform == "smooth" else slice(None)] = 1.0
+    return np.concatenate([links, np.ravel(grips)])
 
 
 @settings(max_examples=80, deadline=None)
@@ -76,14 +88,7 @@ def test_one_call_gives_the_batch_limit_cycles_gives_wherever_it_certifies(
     task = gym.make(env_id, **keywords).unwrapped.task
     space, n = task.space, task.n_steps
     rng = np.random.default_rng(seed)
-    action = rng.uniform(-1, 1, task.dim)
-    if signs:  # about half the entries at a bound: knots at full stroke, grips lifted or full
-        action = np.where(rng.random(task.dim) < 0.5, np.sign(action), action)
-    links, grips = action[: space.n_links * space.link_dim], action[space.n_links * space.link_dim :]
-    if full_grip:  # every grip 1 all period: its knots 1, or its series' mean 1 and nothing else
-        grips = np.zeros((space.n_masses, space.grip_dim))
-        grips[:, 0 if space.waveform == "smooth" else slice(None)] = 1.0
-    action = space.check_actions(np.concatenate([links, np.ravel(grips)]))
+    action = space.check_actions(draw_action(space, rng, signs, full_grip))
     context = np.array([[slope, friction_scale, mass_scale]])
     one = space.solve_one(action, context, n, task.tol)
     try:
@@ -96,6 +101,54 @@ def test_one_call_gives_the_batch_limit_cycles_gives_wherever_it_certifies(
     else:
         assert certified(ref)
         same_batch(one, ref)
+
+
+CONTEXTS = [[0.0, 1.0, 1.0], [0.02, 0.5, 2.0], [-0.1, 3.0, 0.5], [0.6, 1e-3, 1.0], [1.2, 1.0, 1.0], [0.0, 1e300, 1e300]]
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    env_id=st.sampled_from(CHAIN_IDS),
+    keywords=CHAIN_KEYWORDS,
+    lifted=st.booleans(),
+    isotropic=st.booleans(),
+    seed=st.integers(0, 2**16),
+    picks=st.lists(st.tuples(st.integers(0, len(CONTEXTS) - 1), st.booleans(), st.booleans()), min_size=2, max_size=7),
+)
+def test_a_batch_in_compiled_code_gives_each_gait_what_the_ordinary_path_gives(
+    compiled_single, env_id, keywords, lifted, isotropic, seed, picks
+):
+    # a batch mixing certified gaits with families, slopes the friction cannot hold and contexts that overflow:
+    # each gait the mask certifies has the ordinary path's very row, every other is not certified, and the
+    # task's batch (certified rows, the rest the ordinary way) equals the ordinary path's, or raises as it does
+    if lifted:
+        keywords = {**keywords, "grip_min": 0.0}
+    if isotropic:
+        keywords = {**keywords, "mu_backward": keywords["mu_forward"]}
+    task = gym.make(env_id, **keywords).unwrapped.task
+    space, n = task.space, task.n_steps
+    rng = np.random.default_rng(seed)
+    actions = space.check_actions(np.array([draw_action(space, rng, signs, full) for _, signs, full in picks]))
+    contexts = np.array([CONTEXTS[c] for c, _, _ in picks])
+    batch, mask = space.solve_certified(actions, contexts, n, task.tol)
+    assert mask.dtype == bool and mask.shape == (len(picks),)
+    overflow = False
+    for g in range(len(picks)):
+        try:
+            sampled = space.sample(actions[g : g + 1], contexts[g : g + 1], n, validate=False)
+            ref = limit_cycles(sampled, n, task.tol, False, False, None, False)
+        except ValueError:
+            assert not mask[g]
+            overflow = True
+            continue
+        assert mask[g] == certified(ref), g
+        if mask[g]:
+            same_batch(batch.take([g]), ref)
+    if overflow:
+        with pytest.raises(ValueError, match="overflow"):
+            task.solve(actions, contexts)
+        return
+    same_batch(task.solve(actions, contexts), task._solve_sampled(actions, contexts, False, False, task.tol))
 
 
 @settings(max_examples=25, deadline=None)
@@ -123,64 +176,80 @@ def test_a_task_scores_a_gait_alone_as_in_a_batch(compiled_single, keywords, see
         same_batch(one, task.solve(actions, contexts, from_rest=from_rest, strict=strict).take([0]))
 
 
-def test_the_env_step_takes_the_one_call(compiled_single):
+@pytest.mark.parametrize("n_envs", [1, 5])
+def test_the_env_step_takes_the_compiled_path(compiled_single, n_envs):
     env = gym.make("crawler_env/DiscreteGait-v0")
+    if n_envs > 1:
+        env = gym.make_vec("crawler_env/DiscreteGait-v0", num_envs=n_envs)
     env.reset(seed=3)
-    space = env.unwrapped.task.space
+    task = env.unwrapped.task
     calls = []
-    real = gaits._solve_chains
+    real = gaits._solve_chain_block
 
-    class Counted:  # the kernel, counted (``_compiled_single`` reads its overloads)
+    class Counted:  # the kernel, counted (``_compiled_fused`` reads its overloads)
         overloads = real.overloads
 
         def __call__(self, *args):
-            calls.append(args)
+            calls.append(args[:2])
             return real(*args)
 
-    action = np.full(space.dim, 0.4, dtype=np.float32)
-    gaits._solve_chains = Counted()
+    shape = (task.dim,) if n_envs == 1 else (n_envs, task.dim)
+    action = np.full(shape, 0.4, dtype=np.float32)
+    gaits._solve_chain_block = Counted()
     try:
         _, reward, *_ = env.step(action)
     finally:
-        gaits._solve_chains = real
-    assert len(calls) == 1
-    expected = env.unwrapped.task.evaluate(np.tile(action, (2, 1)), np.tile(env.unwrapped.context, (2, 1)))
-    assert reward == expected.reward[0]
+        gaits._solve_chain_block = real
+    assert sum(stop - start for start, stop in calls) == n_envs  # every gait once, in blocks on the threads
+    contexts = np.tile(task.ranges.nominal, (n_envs + 1, 1))
+    actions = task.space.check_actions(np.tile(np.float32(0.4), (n_envs + 1, task.dim)))  # the env's float32 action
+    expected = task._solve_sampled(actions, contexts, False, False, task.tol)
+    np.testing.assert_array_equal(np.ravel(reward), expected.velocity_low[:n_envs] / task.space.velocity_unit)
 
 
-def test_the_kernel_compiles_only_after_many_single_solves(monkeypatch):
-    # a process that solves few single gaits (a training run's checks) never compiles the kernel; one that
-    # solves many compiles it once; in the Python tier (or a rehearsal) the ordinary path runs in Python
+def test_the_kernel_compiles_only_after_many_gaits(monkeypatch):
+    # a process that solves few gaits (a training run's checks) never compiles the kernel; one that solves
+    # many compiles it once; in the Python tier (or a rehearsal) the ordinary path runs in Python
     class Uncompiled:
         overloads: dict = {}
 
-    monkeypatch.setattr(gaits, "_solve_chains", Uncompiled())
+    monkeypatch.setattr(gaits, "_solve_chain_block", Uncompiled())
     monkeypatch.setattr(gaits, "COMPILE_AFTER", 3)
-    monkeypatch.setattr(gaits, "_single", {"cached": None, "solved": 0})
+    monkeypatch.setattr(gaits, "_fused", {"cached": None, "solved": 0})
     monkeypatch.setattr(tiers, "in_cache", lambda kernel, args: False)
     monkeypatch.setattr(tiers, "prefers_python", lambda kernel, args: False)
-    assert [gaits._compiled_single(()) for _ in range(5)] == [False, False, False, True, True]
-    monkeypatch.setattr(gaits, "_single", {"cached": None, "solved": 0})
-    monkeypatch.setattr(tiers, "in_cache", lambda kernel, args: True)
-    assert gaits._compiled_single(())  # cached machine code loads at once
+    assert [gaits._compiled_fused((), 1) for _ in range(5)] == [False, False, False, True, True]
+    monkeypatch.setattr(gaits, "_fused", {"cached": None, "solved": 0})
+    assert [gaits._compiled_fused((), 2) for _ in range(3)] == [False, True, True]  # gaits counted, not calls
     monkeypatch.setattr(tiers, "prefers_python", lambda kernel, args: kernel is K._attractor_block)
-    assert not gaits._compiled_single(())
-    monkeypatch.setattr(gaits, "_solve_chains", type("Compiled", (), {"overloads": {"sig": None}})())
-    assert not gaits._compiled_single(())  # compiled, but the search runs in Python: so does the whole solve
+    monkeypatch.setattr(gaits, "_fused", {"cached": None, "solved": 0})
+    assert [gaits._compiled_fused((), 2) for _ in range(3)] == [False] * 3  # the search in Python: so is the solve
+    monkeypatch.setattr(gaits, "_fused", {"cached": None, "solved": 0})
+    monkeypatch.setattr(tiers, "in_cache", lambda kernel, args: True)
+    assert gaits._compiled_fused((), 1)  # cached machine code (the search's with it) loads at once
+    monkeypatch.setattr(gaits, "_fused", {"cached": False, "solved": 0})
+    monkeypatch.setattr(gaits, "_solve_chain_block", type("Compiled", (), {"overloads": {"sig": None}})())
+    assert gaits._compiled_fused((), 1)  # in memory
+    monkeypatch.setattr(tiers, "prefers_python", lambda kernel, args: True)
+    assert not gaits._compiled_fused((), 1)  # every kernel in Python (as ``tests/test_tiers.py`` runs them)
+    with tiers.rehearsal() as calls:  # a rehearsal records the kernel and takes the ordinary path
+        task = gym.make("crawler_env/DiscreteGait-v0").unwrapped.task
+        assert task.space.solve_certified(np.zeros((2, task.dim)), np.tile(task.ranges.nominal, (2, 1)), 64, task.tol) is None
+    assert [args[:2] for args in calls.values()] == [(0, 2)]
 
 
 def test_cached_code_older_than_the_kernels_it_holds_is_dropped(compiled_single, tmp_path):
     env = gym.make("crawler_env/DiscreteGait-v0")
     env.reset(seed=0)
     env.step(env.action_space.sample())  # the kernel compiled or loaded: its index is in the cache
-    index = gaits._solve_chains._cache._cache_file._index_path
+    index = gaits._solve_chain_block._cache._cache_file._index_path
     originals = [index, *_data_files(index)]
     kept = [shutil.copy2(p, tmp_path) for p in originals]
     try:
-        assert prune_outdated(gaits._solve_chains, [K.__file__]) == []  # written after the kernels' source
+        assert prune_outdated(gaits._solve_chain_block, [K.__file__]) == []  # written after the kernels' source
         newest = os.stat(K.__file__).st_mtime
         os.utime(index, (newest - 60, newest - 60))  # as if _kernels.py had been edited since
-        removed = prune_outdated(gaits._solve_chains, [K.__file__])
+        removed = prune_outdated(gaits._solve_chain_block, [K.__file__])
         assert len(removed) == len(kept) >= 2 and not os.path.exists(index)
     finally:
         for copy, original in zip(kept, originals):
@@ -229,9 +298,32 @@ def test_a_family_of_cycles_goes_the_ordinary_way(compiled_single):
             np.testing.assert_array_equal(getattr(alone, f.name), getattr(pair, f.name)[:1], err_msg=f.name, strict=True)
 
 
-def test_one_call_refuses_other_shapes():
+def test_the_compiled_path_refuses_other_shapes():
     task = gym.make("crawler_env/DiscreteGait-v0").unwrapped.task
     action, context = np.zeros((1, task.dim)), task.ranges.nominal[None]
     for a, c in ((action[0], context), (np.zeros((2, task.dim)), np.tile(context, (2, 1))), (action, context[0])):
         with pytest.raises(ValueError, match="solve_one takes one checked action"):
             task.space.solve_one(a, c, task.n_steps, task.tol)
+    wide = np.zeros((2, task.dim + 1))
+    for a, c in ((action[0], context), (np.zeros((2, task.dim)), context), (wide, np.tile(context, (2, 1)))):
+        with pytest.raises(ValueError, match="solve_certified takes checked actions"):
+            task.space.solve_certified(a, c, task.n_steps, task.tol)
+
+
+def test_an_empty_batch_goes_the_ordinary_way():
+    task = gym.make("crawler_env/DiscreteGait-v0").unwrapped.task
+    assert task.space.solve_certified(np.zeros((0, task.dim)), np.zeros((0, 3)), task.n_steps, task.tol) is None
+    assert len(task.solve(np.zeros((0, task.dim)))) == 0
+
+
+def test_put_writes_rows_and_their_special_items():
+    task = gym.make("crawler_env/DiscreteGait-v0").unwrapped.task
+    lc = task.solve(np.zeros((3, task.dim)))
+    other = task.solve(np.full((2, task.dim), 0.3))
+    lc.special[2] = lc[2]
+    other.special[1] = other[1]
+    lc.put(np.array([2, 0]), other)
+    assert lc.alpha[2] == other.alpha[0] and lc.alpha[0] == other.alpha[1]
+    assert set(lc.special) == {0} and lc.special[0] is other.special[1]
+    with pytest.raises(ValueError, match="one row per gait"):
+        lc.put(np.array([0]), other)

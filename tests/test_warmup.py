@@ -58,7 +58,8 @@ def test_every_env_rehearses_in_python_the_kernels_its_training_run_compiles(env
     names = _names(calls)
     # the sampler, the bounds, the search, the checks' profile and orbits; the control env's periods
     sampler = "_body_block" if env_id.endswith("ContinuousGait-v0") else "_sample_block"
-    assert names[:2] == [sampler, "_summary_block"]
+    chains = env_id.endswith("DiscreteGait-v0")  # its steps solve chain gaits: recorded first, run only compiled
+    assert names[: 2 + chains] == ["_solve_chain_block"] * chains + [sampler, "_summary_block"]
     assert {"_attractor_block", "trajectory", "iterate_orbits"} <= set(names)
     assert ("period_map_batch" in names) == env_id.endswith("DiscreteControl-v0")
     assert all(args[0] == 0 for kernel, args in calls.items() if kernel.py_func.__name__.endswith("_block"))
@@ -83,7 +84,9 @@ event.register("numba:compile", Compiles())
 warmup.rehearse(sys.argv[1], {"n_steps": 64})  # every kernel compiled: the run's own calls now
 task = discrete_gait_task(n_steps=64)
 res = task.evaluate(np.linspace(-1, 1, task.dim))
-print(json.dumps({"cold": cold, "here": here, "compiled": compiled, "cold_after": warmup.cold(), "reward": res.reward.tolist()}))
+fused = len(sys.modules["crawler_env.gaits"]._solve_chain_block.overloads)  # the gait solved in compiled code
+print(json.dumps({"cold": cold, "here": here, "compiled": compiled, "cold_after": warmup.cold(), "reward": res.reward.tolist(),
+                  "fused": fused}))
 """
 
 
@@ -95,6 +98,7 @@ def test_after_the_warm_up_a_run_on_a_cold_cache_loads_every_kernel_and_compiles
     assert got["cold"] is True and got["cold_after"] is False
     assert got["here"] == ["_sample_block", "_summary_block", "build_tables", "_decode_chains", "_attractor_block"]
     assert got["compiled"] == []  # the integrating kernels came from the second process, through the cache
+    assert got["fused"] == 1  # a chain gait in compiled code throughout, from the first evaluation on
     task = ce.envs.discrete_gait_task(n_steps=64)
     assert got["reward"] == task.evaluate(np.linspace(-1, 1, task.dim)).reward.tolist()
 
@@ -116,6 +120,8 @@ def test_the_plan_gives_the_second_process_the_checks_integration_and_this_one_t
     control = ["_sample_block", "_summary_block", "build_tables", "period_map_batch", "_attractor_block", "trajectory"]
     assert warmup.plan(control)[1] == ["trajectory", "period_map_batch"]
     assert sorted(sum(warmup.plan(calls), [])) == sorted(calls)  # each kernel once
+    chains = ["_solve_chain_block", *calls]  # a chain space's env steps: its gaits in compiled code, recorded first
+    assert warmup.plan(chains)[1] == ["iterate_orbits", "trajectory", "_solve_chain_block"]  # with the search, last
 
 
 def test_the_warm_up_stops_a_second_process_that_outlives_its_timeout(monkeypatch):

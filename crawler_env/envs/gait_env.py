@@ -182,8 +182,10 @@ class GaitVectorEnv(VectorEnv):
         terminated = np.zeros(n, dtype=bool)
         info: dict[str, Any] = {}
         if run.any():
-            a = actions[run]
-            res = self.task.evaluate(a, self._contexts[run])  # validates (and clips) the actions once
+            every = bool(run.all())
+            a = self.task.space.check_actions(actions if every else actions[run])  # validated (and clipped) once
+            ctx = self._contexts if every else self._contexts[run]
+            res = self.task.evaluate(a, ctx, validate=False)  # the contexts drawn in their ranges
             rewards[run] = res.reward
             terminated[run] = True
             step_info = _masked(res.info(), run)
@@ -193,9 +195,7 @@ class GaitVectorEnv(VectorEnv):
         if self.autoreset_mode == AutoresetMode.SAME_STEP:
             final = self._contexts.astype(np.float32)
             self._redraw(run)
-            final_obs = np.empty(n, dtype=object)
-            for i in range(n):
-                final_obs[i] = final[i]
+            final_obs = np.fromiter(final, dtype=object, count=n)  # each env's row, as SyncVectorEnv gives them
             info = {"final_obs": final_obs, "_final_obs": run.copy(), "final_info": step_info, "_final_info": run.copy()}
         else:
             reset = self._done.copy()
@@ -238,6 +238,11 @@ def _masked(info: dict[str, np.ndarray], mask: np.ndarray) -> dict[str, np.ndarr
     """Per-env info arrays of the envs in ``mask`` laid out as Gymnasium's vector envs do: arrays of shape
     (num_envs,) with zeros elsewhere, each with its ``_key`` mask."""
     out: dict[str, np.ndarray] = {}
+    if mask.all():  # every env stepped (the common case): the arrays as they are, fresh from the step
+        for key, values in info.items():
+            out[key] = values
+            out["_" + key] = mask.copy()
+        return out
     for key, values in info.items():
         full = np.zeros(mask.shape[0], dtype=values.dtype)
         full[mask] = values

@@ -11,10 +11,13 @@ splits the work between this process and ``python -m crawler_env.envs.warmup ENV
    convergence of its nominal gait, its decoding: about a second), recording each kernel's first
    arguments;
 2. the second process compiles, on them, the kernels that integrate for the checks (``SECOND``:
-   orbits, trajectories, periods; the shared step comes first, with the first of them), while this one
-   compiles the others (sampling, bounds, tables, decoding), each into numba's cache;
+   orbits, trajectories, periods; the shared step comes first, with the first of them), then a chain
+   space's gaits in compiled code throughout (``gaits._solve_chain_block``, which the rehearsal records
+   without running: it runs only compiled), and with it the attractor search, while this one compiles
+   the others (sampling, bounds, tables, decoding), each into numba's cache;
 3. this one waits for the second, then compiles the attractor search, which finds the step, and the
-   tables it compiled itself, in the cache; the run then loads every kernel from the cache.
+   tables it compiled itself, in the cache (where the second compiled the search, it loads it); the run
+   then loads every kernel from the cache.
 
 Results do not change: the cache holds the machine code this process would have compiled for the
 same argument types (numba checks the source and the types before it loads any).
@@ -33,10 +36,12 @@ import numpy as np
 from .. import _kernels, tiers
 from ..limit_cycle import converge, limit_cycle
 
-STEPPING = frozenset({"_attractor_block", "iterate_orbits", "period_map_batch", "trajectory"})
+STEPPING = frozenset({"_attractor_block", "iterate_orbits", "period_map_batch", "trajectory", "_solve_chain_block"})
 """The kernels that call the integration step (``_kernels._step``)."""
 SECOND = STEPPING - {"_attractor_block"}
-"""What the second process compiles: the stepping kernels of the checks (this one compiles the search last)."""
+"""What the second process compiles: the stepping kernels of the checks, then a chain space's gaits in compiled code
+throughout (``gaits._solve_chain_block``, first called by the env's steps, so compiled last), which compiles the
+search with it (this one then loads the search from the cache)."""
 
 
 def cold() -> bool:
