@@ -358,7 +358,7 @@ class _ChainArrays(NamedTuple):
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def _solve_chain_block(start, stop, coeffs, chains, kinks, tol, finite, summary, out):
+def _solve_chain_block(start, stop, coeffs, chains, kinks, tol, certified, summary, out):
     """Chain gaits ``start ... stop - 1`` of a batch, each sampled (``_sample_gait``), bounded
     (``_kernels._summary_block``) and searched from rest (``_kernels._attractor_block``) in turn, in one scratch
     gait whose arrays stay in cache: the arrays ``sample`` and ``limit_cycles`` compute for them, bit for bit
@@ -370,8 +370,9 @@ def _solve_chain_block(start, stop, coeffs, chains, kinks, tol, finite, summary,
         chains: the space's ``_Chains`` of these gaits.
         kinks: the shape's kinks at the step starts, (N,) bool (``_shape_kinks``).
         tol: ``Tolerances``' ``(residual, noise, width, max_periods)``.
-        finite: out, per gait 1.0 where its arrays are finite (``_ChainArrays``; a gait that is not is neither
-            bounded nor searched), else 0.0, (B,).
+        certified: out, per gait whether its search certified one cycle (``limit_cycle.certified_batch``): its
+            arrays finite (``_ChainArrays``; a gait that is not is neither bounded nor searched), monotone, both
+            dissipation bounds, and a finished search with ``alpha == beta``, bool (B,).
         summary: out, the gaits' ``_kernels.Summary`` (fields (B,), ``far_force`` (B, 2)).
         out: out, the gaits' ``_kernels.AttractorBatch``, with status -1 where the gait was not searched (not
             finite, a dissipation bound missing, or not monotone: ``limit_cycles`` reports those).
@@ -411,7 +412,7 @@ def _solve_chain_block(start, stop, coeffs, chains, kinks, tol, finite, summary,
     for b in range(start, stop):
         _sample_gait(b, first, coeffs, chains, arrays, links, grips, total)
         mass[0] = chains.mass[b]
-        finite[b] = arrays.finite[0]
+        certified[b] = False
         out.status[b] = -1
         if arrays.finite[0] == 0.0:
             continue
@@ -429,6 +430,8 @@ def _solve_chain_block(start, stop, coeffs, chains, kinks, tol, finite, summary,
         out.dx_alpha[b], out.dx_beta[b] = found.dx_alpha[0], found.dx_beta[0]
         out.derivative[b], out.residual[b] = found.derivative[0], found.residual[0]
         out.periods[b], out.status[b] = found.periods[0], found.status[0]
+        a = found.alpha[0]
+        certified[b] = found.status[0] == K.STATUS_OK and np.isfinite(a) and a == found.beta[0]
 
 
 def _prune_outdated_kernels() -> None:
@@ -742,11 +745,11 @@ class DiscreteGaitSpace:
         kinks = _shape_kinks(self.period, n_steps, self._grid_knots)
         tols = (tol.residual, tol.noise, tol.width, tol.max_periods)
         chains = self._context_chains(contexts, n_steps)
-        finite = np.empty(B)
+        certified = np.empty(B, dtype=np.bool_)
         summary = K.Summary(np.empty(B), np.empty(B), np.empty((B, 2)), np.empty(B), np.empty(B, dtype=np.bool_))
         floats, ints = np.empty((6, B)), np.empty((2, B), dtype=np.int64)  # rows: two allocations, not eight
         out = K.AttractorBatch(*floats, *ints)
-        args = (self._split(actions), chains, kinks, tols, finite, summary, out)
+        args = (self._split(actions), chains, kinks, tols, certified, summary, out)
         if B == 0 or tiers.record(_solve_chain_block, (0, B, *args)) or not _compiled_fused((0, B, *args), B):
             return None  # (a warm-up's rehearsal records the kernel, and compiles it: ``envs.warmup``)
         if B == 1:  # no thread to start
@@ -755,7 +758,7 @@ class DiscreteGaitSpace:
             if not _solve_chain_block.overloads:
                 _solve_chain_block(0, 0, *args)  # compiled (or loaded) once, here, not by every thread
             run_blocks(_solve_chain_block, B, args, per_thread=4)
-        return certified_batch(finite, summary, out, self.period, chains.h.shape[0])
+        return certified_batch(certified, summary, out, self.period, chains.h.shape[0]), certified
 
     def solve_one(self, actions: np.ndarray, contexts: np.ndarray, n_steps: int, tol: Tolerances) -> LimitCycleBatch | None:
         """``solve_certified`` of one gait: its batch where the search certified a unique cycle, else None

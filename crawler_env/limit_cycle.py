@@ -491,33 +491,26 @@ def _monotone(
 
 
 def certified_batch(
-    finite: np.ndarray, summary: K.Summary, out: K.AttractorBatch, period: float, n_steps: int
-) -> tuple[LimitCycleBatch, np.ndarray]:
-    """The batch ``limit_cycles(..., strict=False)`` returns for B gaits where their search certified one cycle,
-    from each gait's finiteness, bounds (``summary``) and search from rest (``out``), and the mask of those
-    gaits: monotone, finite, with both dissipation bounds, their search finished with ``alpha == beta`` (its
-    probes closed the window). The other rows hold placeholders: ``limit_cycles`` solves those gaits, and
-    only it reports, refines or re-checks (``LimitCycleBatch.put``).
+    certified: np.ndarray, summary: K.Summary, out: K.AttractorBatch, period: float, n_steps: int
+) -> LimitCycleBatch:
+    """The batch ``limit_cycles(..., strict=False)`` returns for B gaits in the rows of those whose search
+    certified one cycle (``certified``: monotone, finite, with both dissipation bounds, their search finished with
+    ``alpha == beta``: its probes closed the window), from each gait's bounds (``summary``) and search from rest
+    (``out``). The other rows hold placeholders: ``limit_cycles`` solves those gaits, and only it reports,
+    refines or re-checks (``LimitCycleBatch.put``).
 
     Args:
-        finite: per gait 1.0 where its arrays are finite, (B,).
+        certified: the certified gaits, bool (B,).
         summary, out: the gaits' ``_kernels.Summary`` and ``_kernels.AttractorBatch``, fields of shape (B,).
         period: their period, s.
         n_steps: their steps per period (the sampled batch's).
-
-    Returns:
-        ``(batch, certified)``, certified a bool mask (B,).
     """
-    a = out.alpha
-    with np.errstate(invalid="ignore"):  # the rows of gaits that were not searched hold anything
-        certified = (finite == 1.0) & (out.status == K.STATUS_OK) & np.isfinite(a) & (a == out.beta)
-        certified &= summary.monotone & np.isfinite(summary.v_minus) & np.isfinite(summary.v_plus)
-    B = a.shape[0]
+    B = certified.shape[0]
     # the fields ``_unsolved`` and ``_monotone`` give such a gait: unique (its width 0 is below any width tolerance),
     # nothing to refine or re-check
     velocity_low = out.dx_alpha / period
-    batch = LimitCycleBatch(
-        alpha=a,
+    return LimitCycleBatch(
+        alpha=out.alpha,
         beta=out.beta,
         unique=certified.copy(),
         average_velocity=velocity_low.copy(),
@@ -534,7 +527,6 @@ def certified_batch(
         message=np.full(B, _CERTIFIED, dtype=object),
         status=out.status,
     )
-    return batch, certified
 
 
 def contraction_bound(sampled: SampledCrawler) -> np.ndarray:
