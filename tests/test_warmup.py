@@ -96,7 +96,8 @@ def test_after_the_warm_up_a_run_on_a_cold_cache_loads_every_kernel_and_compiles
     assert done.returncode == 0, done.stderr
     got = json.loads(done.stdout.splitlines()[-1])
     assert got["cold"] is True and got["cold_after"] is False
-    assert got["here"] == ["_sample_block", "_summary_block", "build_tables", "_decode_chains", "_attractor_block"]
+    here = ["_sample_block", "_summary_block", "build_tables", "_decode_chains", "_attractor_block", "_solve_chain_block"]
+    assert got["here"] == here
     assert got["compiled"] == []  # the integrating kernels came from the second process, through the cache
     assert got["fused"] == 1  # a chain gait in compiled code throughout, from the first evaluation on
     task = ce.envs.discrete_gait_task(n_steps=64)
@@ -121,7 +122,7 @@ def test_the_plan_gives_the_second_process_the_checks_integration_and_this_one_t
     assert warmup.plan(control)[1] == ["trajectory", "period_map_batch"]
     assert sorted(sum(warmup.plan(calls), [])) == sorted(calls)  # each kernel once
     chains = ["_solve_chain_block", *calls]  # a chain space's env steps: its gaits in compiled code, recorded first
-    assert warmup.plan(chains)[1] == ["iterate_orbits", "trajectory", "_solve_chain_block"]  # with the search, last
+    assert warmup.plan(chains)[1:] == (["iterate_orbits", "trajectory"], ["_attractor_block", "_solve_chain_block"])
 
 
 def test_the_warm_up_stops_a_second_process_that_outlives_its_timeout(monkeypatch):

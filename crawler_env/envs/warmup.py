@@ -11,13 +11,13 @@ splits the work between this process and ``python -m crawler_env.envs.warmup ENV
    convergence of its nominal gait, its decoding: about a second), recording each kernel's first
    arguments;
 2. the second process compiles, on them, the kernels that integrate for the checks (``SECOND``:
-   orbits, trajectories, periods; the shared step comes first, with the first of them), then a chain
-   space's gaits in compiled code throughout (``gaits._solve_chain_block``, which the rehearsal records
-   without running: it runs only compiled), and with it the attractor search, while this one compiles
-   the others (sampling, bounds, tables, decoding), each into numba's cache;
-3. this one waits for the second, then compiles the attractor search, which finds the step, and the
-   tables it compiled itself, in the cache (where the second compiled the search, it loads it); the run
-   then loads every kernel from the cache.
+   orbits, trajectories, periods; the shared step comes first, with the first of them), while this one
+   compiles the others (sampling, bounds, tables, decoding), each into numba's cache;
+3. this one waits until the second has cached the step, then compiles the attractor search, which finds
+   the step, and the tables it compiled itself, in the cache, then a chain space's gaits in compiled code
+   throughout (``gaits._solve_chain_block``, which the rehearsal records without running: it runs only
+   compiled), which finds the search there, and waits for the second; the run then loads every kernel
+   from the cache.
 
 Results do not change: the cache holds the machine code this process would have compiled for the
 same argument types (numba checks the source and the types before it loads any).
@@ -28,6 +28,7 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+import time
 from typing import Any
 
 import gymnasium as gym
@@ -36,12 +37,13 @@ import numpy as np
 from .. import _kernels, tiers
 from ..limit_cycle import converge, limit_cycle
 
-STEPPING = frozenset({"_attractor_block", "iterate_orbits", "period_map_batch", "trajectory", "_solve_chain_block"})
+FUSED = "_solve_chain_block"
+"""A chain space's gaits in compiled code throughout (``gaits._solve_chain_block``): the rehearsal records it
+without running it (it runs only compiled); it holds the search, and this process compiles it right after."""
+STEPPING = frozenset({"_attractor_block", "iterate_orbits", "period_map_batch", "trajectory", FUSED})
 """The kernels that call the integration step (``_kernels._step``)."""
-SECOND = STEPPING - {"_attractor_block"}
-"""What the second process compiles: the stepping kernels of the checks, then a chain space's gaits in compiled code
-throughout (``gaits._solve_chain_block``, first called by the env's steps, so compiled last), which compiles the
-search with it (this one then loads the search from the cache)."""
+SECOND = STEPPING - {"_attractor_block", FUSED}
+"""What the second process compiles: the stepping kernels of the checks (this one compiles the search)."""
 
 
 def cold() -> bool:
@@ -74,10 +76,12 @@ def warm_up(env_id: str, env_kwargs: dict[str, Any] | None = None, timeout: floa
     names: list[str] = []
     try:
         calls = rehearsed(env_id, env_kwargs)
+        deadline = time.monotonic() + timeout
         before, _, after = plan(list(calls))
         names = _compile(calls, before)
-        helper.wait(timeout)
-        names += _compile(calls, after)
+        _wait_for_step(helper, deadline)
+        names += _compile(calls, after)  # while the second compiles its last kernels
+        helper.wait(max(0.0, deadline - time.monotonic()))
     except Exception:  # noqa: BLE001  a speed-up only: whatever failed here fails again, with its reason, in the run
         pass
     finally:
@@ -86,6 +90,13 @@ def warm_up(env_id: str, env_kwargs: dict[str, Any] | None = None, timeout: floa
             helper.wait()
         tiers.reread_cache()  # the second process's kernels: in the cache now, for ``tiers.prefers_python`` too
     return names
+
+
+def _wait_for_step(helper: subprocess.Popen, deadline: float) -> None:
+    """Until the second process has cached the integration step (it compiles it first), has ended, or the
+    ``time.monotonic`` deadline."""
+    while helper.poll() is None and time.monotonic() < deadline and not tiers.has_cached_code(_kernels._step):
+        time.sleep(0.1)
 
 
 def rehearse(env_id: str, env_kwargs: dict[str, Any] | None = None) -> None:
@@ -122,12 +133,13 @@ def rehearsed(env_id: str, env_kwargs: dict[str, Any] | None = None) -> dict[str
 
 def plan(names: list[str]) -> tuple[list[str], list[str], list[str]]:
     """Who compiles which of the kernels ``names`` (in the order of their first calls), in which order:
-    this process before its wait (the kernels that do not integrate, in call order), the second
-    process (``SECOND``, the last called first: the shared step comes with the first), this process
-    after its wait (the search, which then finds the step in the cache)."""
+    this process first (the kernels that do not integrate, in call order), the second process (``SECOND``,
+    the last called first: the shared step comes with the first), this process once the second has cached
+    the step (the search, which then finds it in the cache, then ``FUSED``, which finds the search there)."""
     before = [n for n in names if n not in STEPPING]
     second = [n for n in names[::-1] if n in SECOND]
     after = [n for n in names if n in STEPPING and n not in SECOND]
+    after.sort(key=lambda n: n == FUSED)
     return before, second, after
 
 
