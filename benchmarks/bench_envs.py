@@ -1,6 +1,6 @@
 """Env steps of DiscreteGait-v0 against the raw batched solve of the same gaits, in the same run.
 
-Three figures, each the best of ``--repeats`` CPU times:
+Three figures, each the best of ``--repeats`` CPU times (the two sides of a ratio timed in the same rounds, in turn):
 
 * a single env: ``step`` + ``reset`` (what one gait evaluation costs through Gymnasium), in ms, with its gait
   solved in one compiled call (``DiscreteGaitSpace.solve_one``, compiled beforehand) and, in an env beside it,
@@ -19,7 +19,7 @@ import argparse
 
 import gymnasium as gym
 import numpy as np
-from timing import best_of, uncached  # benchmarks/timing.py (the script's folder is on sys.path)
+from timing import best_interleaved, best_of, uncached  # benchmarks/timing.py (the script's folder is on sys.path)
 
 import crawler_env as ce  # registers the ids
 import crawler_env.gaits
@@ -86,10 +86,12 @@ def main() -> None:
             ce.limit_cycles(uncached(s), task.n_steps, task.tol, from_rest=False, strict=False)
 
     gaits = args.steps * n
-    t_single = best_cpu(single, args.repeats) / args.steps
-    t_ordinary = best_cpu(single_ordinary, args.repeats) / args.steps
+    # each ratio's two sides timed in the same rounds, in turn
+    t = best_interleaved({"single": single, "ordinary": single_ordinary}, args.repeats)
+    t_single, t_ordinary = t["single"] / args.steps, t["ordinary"] / args.steps
     t_seq = best_cpu(sequential, max(1, args.repeats // 2)) / gaits
-    t_vec, t_eval, t_raw = (best_cpu(f, args.repeats) / gaits for f in (vector, evaluate, raw))
+    t = best_interleaved({"vector": vector, "evaluate": evaluate, "raw": raw}, args.repeats)
+    t_vec, t_eval, t_raw = t["vector"] / gaits, t["evaluate"] / gaits, t["raw"] / gaits
     print(f"single env step + reset: {t_single * 1e3:.3f} ms (target 0.2 ms)")
     print(f"  the same, each gait solved the ordinary way: {t_ordinary * 1e3:.3f} ms ({t_single / t_ordinary:.2f}x)")
     print(f"{n} single envs in sequence: {t_seq * 1e6:.1f} us per gait")
