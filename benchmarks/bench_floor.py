@@ -3,7 +3,8 @@
 Two floors, minimal numba kernels on the same sampled gaits (default gait space, ``--steps`` steps),
 each integrating ``--periods`` periods per gait (2.15, the full periods per gait issue 9 measured the
 certified search to integrate; the search itself counts Poincare-map evaluations, most of them joined
-to the previous motion after a few steps), one thread, best of ``--repeats`` wall times:
+to the previous motion after a few steps), one thread, best of ``--repeats`` wall times (every figure
+timed in the same rounds, in turn):
 
 - the sign floor: per step one closed-form free-flight step with every contact's dry force picked by
   the sign of its slip at the step's start, ``v += h (B - sum_i mu_i^{+/-} sign(v + w_i)) / M``, and
@@ -33,7 +34,7 @@ import time
 import numba
 import numpy as np
 from numba import njit
-from timing import uncached  # benchmarks/timing.py (the script's folder is on sys.path)
+from timing import best_interleaved, uncached  # benchmarks/timing.py (the script's folder is on sys.path)
 
 import crawler_env as ce
 import crawler_env.gaits
@@ -129,15 +130,6 @@ def fill_only(raw, G):
     return acc
 
 
-def best_wall(f, repeats: int) -> float:
-    walls = []
-    for _ in range(repeats):
-        t = time.perf_counter()
-        f()
-        walls.append(time.perf_counter() - t)
-    return min(walls)
-
-
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--gaits", type=int, default=2000)
@@ -163,20 +155,25 @@ def main() -> None:
     task.solve(actions[:4])
     all_threads = numba.get_num_threads()
     G = args.gaits
-    floor = best_wall(lambda: free_flight_floor(*floor_args), args.repeats) / G
-    exact = best_wall(lambda: exact_free_flight_floor(*floor_args), args.repeats) / G
-    rows = []
-    parts = None
+
+    def on(threads, f):
+        def run():
+            numba.set_num_threads(threads)
+            f()
+
+        return run
+
+    timed = {"floor": on(1, lambda: free_flight_floor(*floor_args)), "exact": on(1, lambda: exact_free_flight_floor(*floor_args))}
     for threads in sorted({1, all_threads}):
-        numba.set_num_threads(threads)
-        kernel = best_wall(lambda: ce.limit_cycles(uncached(sampled, RESULTS), args.steps, from_rest=False), args.repeats) / G
-        env = best_wall(lambda: task.solve(actions), args.repeats) / G
-        rows.append((threads, kernel, env))
-        if threads == 1:
-            tables = best_wall(lambda: fill_only(raw, G), args.repeats) / G
-            bounds = best_wall(lambda: _kernels.summarize(raw), args.repeats) / G
-            parts = (tables, bounds)
+        timed[f"kernel{threads}"] = on(threads, lambda: ce.limit_cycles(uncached(sampled, RESULTS), args.steps, from_rest=False))
+        timed[f"env{threads}"] = on(threads, lambda: task.solve(actions))
+    timed["tables"] = on(1, lambda: fill_only(raw, G))
+    timed["bounds"] = on(1, lambda: _kernels.summarize(raw))
+    best = best_interleaved(timed, args.repeats, time.perf_counter)  # a slow phase of the VM falls on every figure
     numba.set_num_threads(all_threads)
+    floor, exact = best["floor"] / G, best["exact"] / G
+    rows = [(threads, best[f"kernel{threads}"] / G, best[f"env{threads}"] / G) for threads in sorted({1, all_threads})]
+    parts = (best["tables"] / G, best["bounds"] / G)
     P = sampled.w.shape[2]
     print(
         f"floor (one thread, {P} contacts, {args.periods} periods of {sampled.n_steps} steps per gait): "

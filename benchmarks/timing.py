@@ -31,14 +31,14 @@ def best_of(f, repeats: int) -> tuple[float, float]:
     return min(times), max(times)
 
 
-def best_interleaved(fs: dict, repeats: int) -> dict:
-    """Best process time (s) of each of the functions ``fs`` (name -> function) over ``repeats`` rounds, each round
-    calling every function once in turn: a slow phase of the VM then falls on all of them, not on one (what a
-    ratio between them needs)."""
+def best_interleaved(fs: dict, repeats: int, clock=time.process_time) -> dict:
+    """Best time (s, of ``clock``: process time by default) of each of the functions ``fs`` (name -> function)
+    over ``repeats`` rounds, each round calling every function once in turn: a slow phase of the VM then falls
+    on all of them, not on one (what a ratio between them needs)."""
     best = dict.fromkeys(fs, float("inf"))
     for _ in range(repeats):
         for name, f in fs.items():
-            t = time.process_time()
+            t = clock()
             f()
-            best[name] = min(best[name], time.process_time() - t)
+            best[name] = min(best[name], clock() - t)
     return best
