@@ -446,7 +446,7 @@ def _prune_outdated_kernels() -> None:
 _prune_outdated_kernels()  # before any of them is loaded from the cache
 
 COMPILE_AFTER = 1000
-"""Chain gaits a process solves through ``limit_cycles`` before it compiles ``_solve_chain_block`` (4-6 s, once
+"""Chain gaits a process solves through ``limit_cycles`` before it compiles ``_solve_chain_block`` (3-5 s, once
 per install: then cached): a few evaluations (a training run's checks) never pay for it, a run that solves
 thousands of gaits does, after a fraction of a second of them."""
 
@@ -458,7 +458,7 @@ def _compiled_fused(args: tuple, n_gaits: int) -> bool:
     batch of ``n_gaits``. As every kernel (``tiers``): where it has machine code, in memory or in numba's cache
     (which holds the search's too: nothing to compile); not while it has none and the process is within its
     Python budget (the ordinary path then runs in Python, as it did). Beyond that budget, where it would have to
-    compile (3-6 s, once per install), only once this process has solved ``COMPILE_AFTER`` chain gaits the
+    compile (3-5 s, once per install), only once this process has solved ``COMPILE_AFTER`` chain gaits the
     ordinary way with the search compiled. (A rehearsal records the kernel instead: ``tiers.record``.)"""
     if tiers.prefers_python(_solve_chain_block, args):
         return False

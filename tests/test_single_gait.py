@@ -51,6 +51,15 @@ def certified(ref: LimitCycleBatch, g: int = 0) -> bool:
     return bool(ref.converged[g] and ref.monotone[g] and ref.alpha[g] == ref.beta[g])
 
 
+def chain_task(env_id: str, keywords: dict, lifted: bool, isotropic: bool):
+    """The env's task, with feet lifted (grip 0) and/or isotropic friction if asked."""
+    if lifted:
+        keywords = {**keywords, "grip_min": 0.0}
+    if isotropic:
+        keywords = {**keywords, "mu_backward": keywords["mu_forward"]}
+    return gym.make(env_id, **keywords).unwrapped.task
+
+
 def draw_action(space, rng, signs: bool, full_grip: bool) -> np.ndarray:
     action = rng.uniform(-1, 1, space.dim)
     if signs:  # about half the entries at a bound: knots at full stroke, grips lifted or full
@@ -81,13 +90,8 @@ def test_one_call_gives_the_batch_limit_cycles_gives_wherever_it_certifies(
     # slopes the friction cannot hold, contexts that overflow, feet lifted (grip 0) with isotropic friction
     # and full strokes (families of cycles, as ex:dry's), grips full all period: the one call answers exactly
     # when the ordinary path certifies one cycle, and then with its very arrays
-    if lifted:
-        keywords = {**keywords, "grip_min": 0.0}
-    if isotropic:
-        keywords = {**keywords, "mu_backward": keywords["mu_forward"]}
-    task = gym.make(env_id, **keywords).unwrapped.task
+    task, rng = chain_task(env_id, keywords, lifted, isotropic), np.random.default_rng(seed)
     space, n = task.space, task.n_steps
-    rng = np.random.default_rng(seed)
     action = space.check_actions(draw_action(space, rng, signs, full_grip))
     context = np.array([[slope, friction_scale, mass_scale]])
     one = space.solve_one(action, context, n, task.tol)
@@ -121,13 +125,8 @@ def test_a_batch_in_compiled_code_gives_each_gait_what_the_ordinary_path_gives(
     # a batch mixing certified gaits with families, slopes the friction cannot hold and contexts that overflow:
     # each gait the mask certifies has the ordinary path's very row, every other is not certified, and the
     # task's batch (certified rows, the rest the ordinary way) equals the ordinary path's, or raises as it does
-    if lifted:
-        keywords = {**keywords, "grip_min": 0.0}
-    if isotropic:
-        keywords = {**keywords, "mu_backward": keywords["mu_forward"]}
-    task = gym.make(env_id, **keywords).unwrapped.task
+    task, rng = chain_task(env_id, keywords, lifted, isotropic), np.random.default_rng(seed)
     space, n = task.space, task.n_steps
-    rng = np.random.default_rng(seed)
     actions = space.check_actions(np.array([draw_action(space, rng, signs, full) for _, signs, full in picks]))
     contexts = np.array([CONTEXTS[c] for c, _, _ in picks])
     batch, mask = space.solve_certified(actions, contexts, n, task.tol)
@@ -327,3 +326,25 @@ def test_put_writes_rows_and_their_special_items():
     assert set(lc.special) == {0} and lc.special[0] is other.special[1]
     with pytest.raises(ValueError, match="one row per gait"):
         lc.put(np.array([0]), other)
+
+
+@pytest.mark.parametrize("kwargs", [{}, {"waveform": "piecewise_linear", "knots": 5, "n_masses": 4}])
+def test_a_batch_in_compiled_code_is_bit_identical_for_any_thread_count(compiled_single, kwargs):
+    import numba
+
+    task = gym.make("crawler_env/DiscreteGait-v0", n_steps=96, **kwargs).unwrapped.task
+    rng = np.random.default_rng(13)
+    actions = task.space.check_actions(rng.uniform(-1.2, 1.2, (53, task.dim)))
+    contexts = np.column_stack([rng.uniform(-0.1, 0.1, 53), rng.uniform(0.7, 1.3, 53), rng.uniform(0.8, 1.2, 53)])
+    before = numba.get_num_threads()
+    runs = []
+    try:
+        for n in sorted({1, min(2, numba.config.NUMBA_NUM_THREADS), numba.config.NUMBA_NUM_THREADS}):
+            numba.set_num_threads(n)
+            runs.append(task.space.solve_certified(actions, contexts, task.n_steps, task.tol))
+    finally:
+        numba.set_num_threads(before)
+    assert runs[0][1].mean() > 0.9  # most of these gaits certified in the block
+    for batch, mask in runs[1:]:
+        np.testing.assert_array_equal(mask, runs[0][1])
+        same_batch(batch.take(np.flatnonzero(mask)), runs[0][0].take(np.flatnonzero(mask)))
