@@ -722,7 +722,8 @@ class DiscreteGaitSpace:
         case). The other gaits' rows hold nothing yet: the caller solves them the ordinary way (``sample``,
         ``limit_cycles``), which gives every other outcome and every error, and writes them in
         (``LimitCycleBatch.put``). None while the kernel has no machine code and this process has solved
-        fewer than ``COMPILE_AFTER`` chain gaits, and while the search runs in Python (``tiers``).
+        fewer than ``COMPILE_AFTER`` chain gaits, while the search runs in Python (``tiers``), and for a
+        subclass that overrides ``sample`` (its gaits are what its ``sample`` gives).
 
         Args:
             actions: checked actions, shape (B, d) (``check_actions``).
@@ -750,7 +751,9 @@ class DiscreteGaitSpace:
         floats, ints = np.empty((6, B)), np.empty((2, B), dtype=np.int64)  # rows: two allocations, not eight
         out = K.AttractorBatch(*floats, *ints)
         args = (self._split(actions), chains, kinks, tols, certified, summary, out)
-        if B == 0 or tiers.record(_solve_chain_block, (0, B, *args)) or not _compiled_fused((0, B, *args), B):
+        if B == 0 or type(self).sample is not DiscreteGaitSpace.sample:  # a subclass's own sampling: its own path
+            return None
+        if tiers.record(_solve_chain_block, (0, B, *args)) or not _compiled_fused((0, B, *args), B):
             return None  # (a warm-up's rehearsal records the kernel, and compiles it: ``envs.warmup``)
         if B == 1:  # no thread to start
             _solve_chain_block(0, 1, *args)

@@ -348,3 +348,18 @@ def test_a_batch_in_compiled_code_is_bit_identical_for_any_thread_count(compiled
     for batch, mask in runs[1:]:
         np.testing.assert_array_equal(mask, runs[0][1])
         same_batch(batch.take(np.flatnonzero(mask)), runs[0][0].take(np.flatnonzero(mask)))
+
+
+def test_a_space_that_samples_otherwise_is_solved_through_its_own_sample(compiled_single):
+    class Steeper(gaits.DiscreteGaitSpace):  # a user's physics: every gait on a slope
+        def sample(self, actions, context=None, n_steps=gaits.DEFAULT_STEPS, validate=True):
+            ctx = np.array(context, dtype=float)
+            ctx[..., 0] += 0.05
+            return super().sample(actions, ctx, n_steps, validate)
+
+    task = gym.make("crawler_env/DiscreteGait-v0").unwrapped.task
+    steep = type(task)(Steeper(), n_steps=task.n_steps)
+    actions, contexts = np.full((3, task.dim), 0.3), np.tile(task.ranges.nominal, (3, 1))
+    assert steep.space.solve_certified(actions, contexts, task.n_steps, task.tol) is None
+    sloped = contexts + [0.05, 0.0, 0.0]
+    same_batch(steep.solve(actions, contexts), task._solve_sampled(actions, sloped, False, False, task.tol))
