@@ -437,7 +437,7 @@ def _solve_chain_block(start, stop, coeffs, chains, kinks, tol, certified, summa
 def _prune_outdated_kernels() -> None:
     """Drop the cached code of this module's kernels that hold other files' kernels, where those files are
     newer (``_numba_cache.prune_outdated``: numba checks only a kernel's own file): the sampler inlines
-    ``models.chain_row``, the one call holds the sampler's, the bounds' and the search's machine code."""
+    ``models.chain_row``, the chain block holds the sampler's, the bounds' and the search's machine code."""
     models = chain_row.py_func.__code__.co_filename
     prune_outdated(_sample_block, [models])
     prune_outdated(_solve_chain_block, [K.__file__, models])
@@ -450,7 +450,7 @@ COMPILE_AFTER = 1000
 per install: then cached): a few evaluations (a training run's checks) never pay for it, a run that solves
 thousands of gaits does, after a fraction of a second of them."""
 
-_fused = {"cached": None, "solved": 0}
+_fused = {"solved": 0}
 
 
 def _compiled_fused(args: tuple, n_gaits: int) -> bool:
@@ -462,11 +462,7 @@ def _compiled_fused(args: tuple, n_gaits: int) -> bool:
     ordinary way with the search compiled. (A rehearsal records the kernel instead: ``tiers.record``.)"""
     if tiers.prefers_python(_solve_chain_block, args):
         return False
-    if _solve_chain_block.overloads:
-        return True
-    if _fused["cached"] is None:  # numba's index, read once per process
-        _fused["cached"] = tiers.in_cache(_solve_chain_block, args)
-    if _fused["cached"]:
+    if _solve_chain_block.overloads or tiers.in_cache(_solve_chain_block, args):  # (the index read once: ``tiers``)
         return True
     # no argument types: only machine code in memory (or no budget) makes the search run compiled
     if tiers.prefers_python(K._attractor_block, ()):
@@ -743,6 +739,8 @@ class DiscreteGaitSpace:
                 f"solve_certified takes checked actions (B, {self.dim}) and their contexts (B, 3), "
                 f"got {np.shape(actions)} and {np.shape(contexts)}"
             )
+        if B == 0 or type(self).sample is not DiscreteGaitSpace.sample:  # a subclass's own sampling: its own path
+            return None
         kinks = _shape_kinks(self.period, n_steps, self._grid_knots)
         tols = (tol.residual, tol.noise, tol.width, tol.max_periods)
         chains = self._context_chains(contexts, n_steps)
@@ -751,8 +749,6 @@ class DiscreteGaitSpace:
         floats, ints = np.empty((6, B)), np.empty((2, B), dtype=np.int64)  # rows: two allocations, not eight
         out = K.AttractorBatch(*floats, *ints)
         args = (self._split(actions), chains, kinks, tols, certified, summary, out)
-        if B == 0 or type(self).sample is not DiscreteGaitSpace.sample:  # a subclass's own sampling: its own path
-            return None
         if tiers.record(_solve_chain_block, (0, B, *args)) or not _compiled_fused((0, B, *args), B):
             return None  # (a warm-up's rehearsal records the kernel, and compiles it: ``envs.warmup``)
         if B == 1:  # no thread to start

@@ -226,11 +226,8 @@ def interpreted(kernel: Dispatcher, args: tuple) -> object:
     """``kernel(*args)`` run by Python within the budget left, or ``FAILED`` where it must run compiled."""
     global _deadline, _spent
     start = time.perf_counter()
-    recording = _recorded
-    if recording is not None:
-        with _lock:
-            recording.setdefault(kernel, args)
-    _deadline = start + (np.inf if recording is not None else interpret_seconds())
+    recording = record(kernel, args)
+    _deadline = start + (np.inf if recording else interpret_seconds())
     try:
         with np.errstate(all="ignore"):  # numba's numpy error model: inf and nan, no warnings
             out = twin(kernel)(*args)

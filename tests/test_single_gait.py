@@ -15,6 +15,7 @@ import pytest
 from gait_keywords import CHAIN_KEYWORDS
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from thread_counts import on_every_thread_count
 
 import crawler_env  # noqa: F401  (registers the envs)
 from crawler_env import _kernels as K
@@ -31,7 +32,7 @@ def compiled_single():
     """``solve_certified`` runs its kernel from the first call (compiled once; the suite's search is compiled)."""
     with pytest.MonkeyPatch.context() as patch:
         patch.setattr(gaits, "COMPILE_AFTER", 0)
-        patch.setattr(gaits, "_fused", {"cached": None, "solved": 0})
+        patch.setattr(gaits, "_fused", {"solved": 0})
         yield
 
 
@@ -214,19 +215,20 @@ def test_the_kernel_compiles_only_after_many_gaits(monkeypatch):
 
     monkeypatch.setattr(gaits, "_solve_chain_block", Uncompiled())
     monkeypatch.setattr(gaits, "COMPILE_AFTER", 3)
-    monkeypatch.setattr(gaits, "_fused", {"cached": None, "solved": 0})
+    monkeypatch.setattr(gaits, "_fused", {"solved": 0})
     monkeypatch.setattr(tiers, "in_cache", lambda kernel, args: False)
     monkeypatch.setattr(tiers, "prefers_python", lambda kernel, args: False)
     assert [gaits._compiled_fused((), 1) for _ in range(5)] == [False, False, False, True, True]
-    monkeypatch.setattr(gaits, "_fused", {"cached": None, "solved": 0})
+    monkeypatch.setattr(gaits, "_fused", {"solved": 0})
     assert [gaits._compiled_fused((), 2) for _ in range(3)] == [False, True, True]  # gaits counted, not calls
     monkeypatch.setattr(tiers, "prefers_python", lambda kernel, args: kernel is K._attractor_block)
-    monkeypatch.setattr(gaits, "_fused", {"cached": None, "solved": 0})
+    monkeypatch.setattr(gaits, "_fused", {"solved": 0})
     assert [gaits._compiled_fused((), 2) for _ in range(3)] == [False] * 3  # the search in Python: so is the solve
-    monkeypatch.setattr(gaits, "_fused", {"cached": None, "solved": 0})
+    monkeypatch.setattr(gaits, "_fused", {"solved": 0})
     monkeypatch.setattr(tiers, "in_cache", lambda kernel, args: True)
     assert gaits._compiled_fused((), 1)  # cached machine code (the search's with it) loads at once
-    monkeypatch.setattr(gaits, "_fused", {"cached": False, "solved": 0})
+    monkeypatch.setattr(gaits, "_fused", {"solved": 0})
+    monkeypatch.setattr(tiers, "in_cache", lambda kernel, args: False)
     monkeypatch.setattr(gaits, "_solve_chain_block", type("Compiled", (), {"overloads": {"sig": None}})())
     assert gaits._compiled_fused((), 1)  # in memory
     monkeypatch.setattr(tiers, "prefers_python", lambda kernel, args: True)
@@ -330,20 +332,11 @@ def test_put_writes_rows_and_their_special_items():
 
 @pytest.mark.parametrize("kwargs", [{}, {"waveform": "piecewise_linear", "knots": 5, "n_masses": 4}])
 def test_a_batch_in_compiled_code_is_bit_identical_for_any_thread_count(compiled_single, kwargs):
-    import numba
-
     task = gym.make("crawler_env/DiscreteGait-v0", n_steps=96, **kwargs).unwrapped.task
     rng = np.random.default_rng(13)
     actions = task.space.check_actions(rng.uniform(-1.2, 1.2, (53, task.dim)))
     contexts = np.column_stack([rng.uniform(-0.1, 0.1, 53), rng.uniform(0.7, 1.3, 53), rng.uniform(0.8, 1.2, 53)])
-    before = numba.get_num_threads()
-    runs = []
-    try:
-        for n in sorted({1, min(2, numba.config.NUMBA_NUM_THREADS), numba.config.NUMBA_NUM_THREADS}):
-            numba.set_num_threads(n)
-            runs.append(task.space.solve_certified(actions, contexts, task.n_steps, task.tol))
-    finally:
-        numba.set_num_threads(before)
+    runs = on_every_thread_count(lambda: task.space.solve_certified(actions, contexts, task.n_steps, task.tol))
     assert runs[0][1].mean() > 0.9  # most of these gaits certified in the block
     for batch, mask in runs[1:]:
         np.testing.assert_array_equal(mask, runs[0][1])

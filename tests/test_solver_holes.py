@@ -7,6 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from reference_solver import Reference
+from thread_counts import on_every_thread_count
 
 import crawler_env as ce
 from crawler_env import examples as ex
@@ -300,42 +301,31 @@ def test_limit_cycles_of_crawlers_of_different_structure_keep_their_order():
 
 
 def test_batched_limit_cycles_are_bit_identical_for_any_thread_count():
-    import numba
-
     space = DiscreteGaitSpace()
     sampled = space.sample(np.random.default_rng(11).uniform(-1, 1, (37, space.dim)), n_steps=128)
-    before = numba.get_num_threads()
-    runs = {}
-    try:
-        for n in sorted({1, min(2, numba.config.NUMBA_NUM_THREADS), numba.config.NUMBA_NUM_THREADS}):
-            numba.set_num_threads(n)
-            r = ce.limit_cycles(sampled, 128, from_rest=False)
-            runs[n] = np.stack([r.alpha, r.beta, r.average_velocity, r.derivative, r.periods])
-    finally:
-        numba.set_num_threads(before)
-    first = runs[1]
-    for r in runs.values():
-        np.testing.assert_array_equal(r, first)
+
+    def solve():
+        r = ce.limit_cycles(sampled, 128, from_rest=False)
+        return np.stack([r.alpha, r.beta, r.average_velocity, r.derivative, r.periods])
+
+    runs = on_every_thread_count(solve)
+    for r in runs:
+        np.testing.assert_array_equal(r, runs[0])
 
 
 @pytest.mark.parametrize("kwargs", [{}, {"waveform": "piecewise_linear", "knots": 5, "n_masses": 4}])
 def test_gait_sampling_and_bounds_are_bit_identical_for_any_thread_count(kwargs):
     # the compiled sampler and summarize run in blocks on the thread pool: no block may change a bit
-    import numba
-
     space = DiscreteGaitSpace(**kwargs)
     rng = np.random.default_rng(12)
     actions = rng.uniform(-1.2, 1.2, (83, space.dim))
     contexts = np.column_stack([rng.uniform(-0.1, 0.1, 83), rng.uniform(0.7, 1.3, 83), rng.uniform(0.8, 1.2, 83)])
-    before = numba.get_num_threads()
-    runs = []
-    try:
-        for n in sorted({1, min(2, numba.config.NUMBA_NUM_THREADS), numba.config.NUMBA_NUM_THREADS}):
-            numba.set_num_threads(n)
-            s = space.sample(actions, contexts, 96)
-            runs.append([s.z, s.w, s.mu_plus, s.mu_minus, *s.dissipation_bounds(False), s.velocity_scale])
-    finally:
-        numba.set_num_threads(before)
+
+    def sample():
+        s = space.sample(actions, contexts, 96)
+        return [s.z, s.w, s.mu_plus, s.mu_minus, *s.dissipation_bounds(False), s.velocity_scale]
+
+    runs = on_every_thread_count(sample)
     for run in runs[1:]:
         for a, b in zip(run, runs[0]):
             np.testing.assert_array_equal(a, b)
@@ -370,7 +360,6 @@ def test_a_block_that_raises_raises_in_the_caller():
 def test_a_batch_of_many_chunks_gives_the_bits_of_one_thread():
     # past CHUNK gaits each chunk's pipeline runs whole on one thread (run_tasks): order and bits must not move,
     # nor a borderline verdict's re-check on a finer sampling
-    import numba
 
     from crawler_env.tasks import CHUNK
 
@@ -380,19 +369,16 @@ def test_a_batch_of_many_chunks_gives_the_bits_of_one_thread():
     actions = rng.uniform(-1, 1, (B, space.dim))
     contexts = np.column_stack([rng.uniform(0, 0.15, B), rng.uniform(0.7, 1.3, B), rng.uniform(0.8, 1.2, B)])
     task = GaitTask(space, n_steps=96)
-    before = numba.get_num_threads()
-    runs = {}
-    try:
-        for n in sorted({1, min(2, numba.config.NUMBA_NUM_THREADS), numba.config.NUMBA_NUM_THREADS}):
-            numba.set_num_threads(n)
-            r = task.solve(actions, contexts)
-            runs[n] = np.stack([r.alpha, r.beta, r.velocity_low, r.derivative, r.periods, r.n_steps, r.status])
-    finally:
-        numba.set_num_threads(before)
-    for r in runs.values():
-        np.testing.assert_array_equal(r, runs[1])
+
+    def solve():
+        r = task.solve(actions, contexts)
+        return np.stack([r.alpha, r.beta, r.velocity_low, r.derivative, r.periods, r.n_steps, r.status])
+
+    runs = on_every_thread_count(solve)
+    for r in runs:
+        np.testing.assert_array_equal(r, runs[0])
     alone = task.solve(actions[CHUNK + 5], contexts[CHUNK + 5])
-    assert alone.velocity_low[0] == runs[1][2, CHUNK + 5]
+    assert alone.velocity_low[0] == runs[0][2, CHUNK + 5]
 
 
 def test_tasks_keep_their_order_and_a_failing_task_raises_after_the_others():
