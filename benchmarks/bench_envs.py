@@ -19,7 +19,7 @@ import argparse
 
 import gymnasium as gym
 import numpy as np
-from timing import best_interleaved, best_of, uncached  # benchmarks/timing.py (the script's folder is on sys.path)
+from timing import best_of, interleaved, round_ratios, uncached  # benchmarks/timing.py (the script's folder is on sys.path)
 
 import crawler_env as ce  # registers the ids
 import crawler_env.gaits
@@ -87,11 +87,11 @@ def main() -> None:
 
     gaits = args.steps * n
     # each ratio's two sides timed in the same rounds, in turn
-    t = best_interleaved({"single": single, "ordinary": single_ordinary}, args.repeats)
-    t_single, t_ordinary = t["single"] / args.steps, t["ordinary"] / args.steps
+    single_times = interleaved({"single": single, "ordinary": single_ordinary}, args.repeats)
+    t_single, t_ordinary = min(single_times["single"]) / args.steps, min(single_times["ordinary"]) / args.steps
     t_seq = best_cpu(sequential, max(1, args.repeats // 2)) / gaits
-    t = best_interleaved({"vector": vector, "evaluate": evaluate, "raw": raw}, args.repeats)
-    t_vec, t_eval, t_raw = t["vector"] / gaits, t["evaluate"] / gaits, t["raw"] / gaits
+    vector_times = interleaved({"vector": vector, "evaluate": evaluate, "raw": raw}, args.repeats)
+    t_vec, t_eval, t_raw = (min(vector_times[name]) / gaits for name in ("vector", "evaluate", "raw"))
     print(f"single env step + reset: {t_single * 1e3:.3f} ms (target 0.2 ms)")
     print(f"  the same, each gait solved the ordinary way: {t_ordinary * 1e3:.3f} ms ({t_single / t_ordinary:.2f}x)")
     print(f"{n} single envs in sequence: {t_seq * 1e6:.1f} us per gait")
@@ -99,6 +99,8 @@ def main() -> None:
     print(f"GaitTask.evaluate of the same gaits: {t_eval * 1e6:.1f} us per gait")
     print(f"raw batched solve of the same sampled gaits (ce.limit_cycles): {t_raw * 1e6:.1f} us per gait")
     print(f"ratio vector env / raw solve: {t_vec / t_raw:.2f}x (target 1.3x); vector / sequential: {t_seq / t_vec:.1f}x faster")
+    print(f"  per round (the same phase on both sides): {round_ratios(vector_times, 'vector', 'raw')}")
+    print(f"single step / the ordinary way, per round: {round_ratios(single_times, 'single', 'ordinary')}")
 
 
 if __name__ == "__main__":

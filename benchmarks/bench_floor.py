@@ -4,7 +4,7 @@ Two floors, minimal numba kernels on the same sampled gaits (default gait space,
 each integrating ``--periods`` periods per gait (2.15, the full periods per gait issue 9 measured the
 certified search to integrate; the search itself counts Poincare-map evaluations, most of them joined
 to the previous motion after a few steps), one thread, best of ``--repeats`` wall times (every figure
-timed in the same rounds, in turn):
+timed in the same rounds, in turn; each ratio also per round, its median and range):
 
 - the sign floor: per step one closed-form free-flight step with every contact's dry force picked by
   the sign of its slip at the step's start, ``v += h (B - sum_i mu_i^{+/-} sign(v + w_i)) / M``, and
@@ -34,7 +34,7 @@ import time
 import numba
 import numpy as np
 from numba import njit
-from timing import best_interleaved, uncached  # benchmarks/timing.py (the script's folder is on sys.path)
+from timing import interleaved, round_ratios, uncached  # benchmarks/timing.py (the script's folder is on sys.path)
 
 import crawler_env as ce
 import crawler_env.gaits
@@ -169,7 +169,8 @@ def main() -> None:
         timed[f"env{threads}"] = on(threads, lambda: task.solve(actions))
     timed["tables"] = on(1, lambda: fill_only(raw, G))
     timed["bounds"] = on(1, lambda: _kernels.summarize(raw))
-    best = best_interleaved(timed, args.repeats, time.perf_counter)  # a slow phase of the VM falls on every figure
+    times = interleaved(timed, args.repeats, time.perf_counter)  # a slow phase of the VM falls on every figure
+    best = {name: min(ts) for name, ts in times.items()}
     numba.set_num_threads(all_threads)
     floor, exact = best["floor"] / G, best["exact"] / G
     rows = [(threads, best[f"kernel{threads}"] / G, best[f"env{threads}"] / G) for threads in sorted({1, all_threads})]
@@ -196,6 +197,14 @@ def main() -> None:
     if len(rows) > 1:
         (_, k1, e1), (_, kn, en) = rows[0], rows[-1]
         print(f"speed-up on {all_threads} threads: ce.limit_cycles {k1 / kn:.2f}x, GaitTask.solve {e1 / en:.2f}x")
+    # the VM's phases swing within seconds: each round's ratio of calls made next to each other, and their spread
+    top = max(1, all_threads)
+    print("per round (the same phase on both sides):")
+    print(f"  GaitTask.solve, {top} thread(s) / the exact floor: {round_ratios(times, f'env{top}', 'exact')}")
+    print(f"  ce.limit_cycles, {top} thread(s) / the exact floor: {round_ratios(times, f'kernel{top}', 'exact')}")
+    if top > 1:
+        print(f"  speed-up of GaitTask.solve on {top} threads: {round_ratios(times, 'env1', f'env{top}')}")
+        print(f"  speed-up of ce.limit_cycles on {top} threads: {round_ratios(times, 'kernel1', f'kernel{top}')}")
 
 
 if __name__ == "__main__":

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import copy
+import statistics
 import time
 from functools import cached_property
 
@@ -31,14 +32,28 @@ def best_of(f, repeats: int) -> tuple[float, float]:
     return min(times), max(times)
 
 
-def best_interleaved(fs: dict, repeats: int, clock=time.process_time) -> dict:
-    """Best time (s, of ``clock``: process time by default) of each of the functions ``fs`` (name -> function)
-    over ``repeats`` rounds, each round calling every function once in turn: a slow phase of the VM then falls
-    on all of them, not on one (what a ratio between them needs)."""
-    best = dict.fromkeys(fs, float("inf"))
-    for _ in range(repeats):
-        for name, f in fs.items():
+def interleaved(fs: dict, repeats: int, clock=time.process_time) -> dict:
+    """Times (s, of ``clock``: process time by default) of each of the functions ``fs`` (name -> function) in
+    ``repeats`` rounds, each round calling every function once in turn, every other round in reverse order: a
+    slow phase of the VM then falls on all of them, not on one, and no function always runs first. Returns
+    name -> list of its times, one per round."""
+    times = {name: [] for name in fs}
+    names = list(fs)
+    for r in range(repeats):
+        for name in names if r % 2 == 0 else names[::-1]:
             t = clock()
-            f()
-            best[name] = min(best[name], clock() - t)
-    return best
+            fs[name]()
+            times[name].append(clock() - t)
+    return times
+
+
+def best_interleaved(fs: dict, repeats: int, clock=time.process_time) -> dict:
+    """Best time of each of the functions ``fs`` over ``interleaved`` rounds: name -> s."""
+    return {name: min(ts) for name, ts in interleaved(fs, repeats, clock).items()}
+
+
+def round_ratios(times: dict, num: str, den: str) -> str:
+    """``num``'s time over ``den``'s in each round of ``interleaved`` (the two calls of a round run next to each
+    other or a few calls apart, in the same phase of the VM), as "median [lowest-highest] over N rounds"."""
+    r = sorted(a / b for a, b in zip(times[num], times[den]))
+    return f"{statistics.median(r):.2f}x [{r[0]:.2f}-{r[-1]:.2f}] over {len(r)} rounds"
