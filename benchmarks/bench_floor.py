@@ -197,8 +197,8 @@ def main() -> None:
     if len(rows) > 1:
         (_, k1, e1), (_, kn, en) = rows[0], rows[-1]
         print(f"speed-up on {all_threads} threads: ce.limit_cycles {k1 / kn:.2f}x, GaitTask.solve {e1 / en:.2f}x")
-    # the VM's phases swing within seconds: each round's ratio of calls made next to each other, and their spread
-    top = max(1, all_threads)
+    # the VM's phases swing within seconds: each ratio of two calls made in the same round, and their spread
+    top = all_threads
     print("per round (the same phase on both sides):")
     print(f"  GaitTask.solve, {top} thread(s) / the exact floor: {round_ratios(times, f'env{top}', 'exact')}")
     print(f"  ce.limit_cycles, {top} thread(s) / the exact floor: {round_ratios(times, f'kernel{top}', 'exact')}")

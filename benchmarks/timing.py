@@ -47,11 +47,6 @@ def interleaved(fs: dict, repeats: int, clock=time.process_time) -> dict:
     return times
 
 
-def best_interleaved(fs: dict, repeats: int, clock=time.process_time) -> dict:
-    """Best time of each of the functions ``fs`` over ``interleaved`` rounds: name -> s."""
-    return {name: min(ts) for name, ts in interleaved(fs, repeats, clock).items()}
-
-
 def round_ratios(times: dict, num: str, den: str) -> str:
     """``num``'s time over ``den``'s in each round of ``interleaved`` (the two calls of a round run next to each
     other or a few calls apart, in the same phase of the VM), as "median [lowest-highest] over N rounds"."""
