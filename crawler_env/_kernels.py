@@ -300,6 +300,7 @@ _PLUS = np.int64(1)  # a side: slipping forward (also: one period)
 _MINUS = np.int64(-1)  # slipping backward
 _NO_POINT = np.int64(-1)  # no breakpoint at zero slip
 _NO_SIDE = np.int64(0)
+_STEP_0 = np.int64(0)  # a motion from the period's start
 _TRUE = np.bool_(True)
 _FALSE = np.bool_(False)
 
@@ -1642,6 +1643,7 @@ def _arrive(v, s, k, table, P, R, q, S, general):
 MODE_PLAIN = np.int64(0)  # numpy scalars, as ``_PLUS``: one compiled ``_run`` for every mode
 MODE_RECORD = np.int64(1)  # keep every step's (v end, displacement, dv1/dv) in rec
 MODE_JOIN = np.int64(2)  # record, and stop once the state equals the recorded one at a step end
+MODE_MEET = np.int64(3)  # stop once the state equals the recorded one at a step end; the record stays as it is
 
 
 @njit(cache=True)
@@ -1688,14 +1690,25 @@ def _run(v, periods, gait, rec, mode):
     describes this motion.
     """
     P = gait.stribeck_scale.shape[1]
-    return _periods(v, periods, gait, rec, mode, _stribeck_state(gait.has_stribeck, gait, P), gait.general)
+    return _periods(v, periods, gait, rec, mode, _stribeck_state(gait.has_stribeck, gait, P), gait.general, _STEP_0)
 
 
 @njit(cache=True, error_model="numpy")
-def _periods(v, periods, gait, rec, mode, S, general):
+def _meets(v, first, gait, rec):
+    """Whether the motion from v at the start of step ``first`` meets the motion recorded in ``rec`` (a period
+    from step 0, ``MODE_RECORD``) at a step end before the period's end (``MODE_MEET``; the record stays)."""
+    P = gait.stribeck_scale.shape[1]
+    S = _stribeck_state(gait.has_stribeck, gait, P)
+    vT, _, _, status = _periods(v, _PLUS, gait, rec, MODE_MEET, S, gait.general, first)
+    return status == STATUS_OK and vT == rec[0, rec.shape[1] - 1]
+
+
+@njit(cache=True, error_model="numpy")
+def _periods(v, periods, gait, rec, mode, S, general, first):
     """``_run`` with the gait's ``Stribeck`` data S (None: the Stribeck path is not compiled) and
-    ``Gait.general`` (None: nor is the general one). Numba drops a branch on ``arg is None`` before
-    typing, so these arguments, not the gait's fields, decide what is compiled."""
+    ``Gait.general`` (None: nor is the general one), from the start of step ``first`` (0: a whole period).
+    Numba drops a branch on ``arg is None`` before typing, so these arguments, not the gait's fields,
+    decide what is compiled."""
     # borrowed: passed to a helper at every step; gait and S are the caller's, so they outlive the views (S
     # itself is not rebound: numba prunes the branches on ``S is None`` only for an argument never assigned)
     table = borrowed(gait.table)
@@ -1707,7 +1720,7 @@ def _periods(v, periods, gait, rec, mode, S, general):
     x = 0.0
     d = 1.0
     for q in range(periods):
-        for k in range(n):
+        for k in range(first if q == 0 else 0, n):
             kp = k - 1 if k > 0 else n - 1
             c = _stuck_contact(v, kp, table, P)
             if S is not None and gait.has_stribeck:
@@ -1723,13 +1736,16 @@ def _periods(v, periods, gait, rec, mode, S, general):
             if mode == MODE_PLAIN:
                 continue
             j = q * n + k
-            if mode == MODE_JOIN and v == rec[0, j]:
-                rec[1, j] = dx
-                rec[2, j] = dk
+            if mode != MODE_RECORD and v == rec[0, j]:
+                if mode == MODE_JOIN:
+                    rec[1, j] = dx
+                    rec[2, j] = dk
                 for m in range(j + 1, n):
                     x += rec[1, m]
                     d *= rec[2, m]
                 return rec[0, n - 1], x, d, STATUS_OK
+            if mode == MODE_MEET:
+                continue
             rec[0, j] = v
             rec[1, j] = dx
             rec[2, j] = dk
@@ -1958,14 +1974,31 @@ def _fixed_point(v_start, lo, hi, search, gait, rec):
 
 
 @njit(cache=True, error_model="numpy")
+def _held_step(gait, rec):
+    """The first step s < N - 1 at whose end and the next's the motion in ``rec`` has a contact stuck
+    (v = -w_i there, with dry friction), or -1."""
+    table = gait.table
+    n, P = gait.stribeck_scale.shape
+    held = False
+    for k in range(n):
+        was = held
+        held = _stuck_contact(rec[0, k], k, table, P) >= 0
+        if was and held:
+            return k - 1
+    return -1
+
+
+@njit(cache=True, error_model="numpy")
 def monotone_attractor(v_start, v_lo, v_hi, search, gait, rec):
     """Attractor [alpha, beta] of a gait with monotone friction (g = Phi - id non-increasing), an ``Attractor``.
 
     Safeguarded Newton from ``v_start`` finds one fixed point in the dissipation bounds
     ``[v_lo, v_hi]``; two probes at ``+-width_tol / 2`` certify that the fixed-point interval is
     narrower than ``width_tol`` (a probe whose side a Newton step's evaluation already bounds is not
-    run: Phi is non-decreasing), else both edges are searched. Every evaluation after the first joins
-    the previous motion where it can (``MODE_JOIN``). ``rec``: scratch, shape (3, N).
+    run: Phi is non-decreasing), else both edges are searched. Where the cycle sticks, a probe starts
+    from its state at a step where it is held and runs until it meets the cycle, usually one step
+    (``_meets``). Every evaluation after the first joins the previous motion where it can
+    (``MODE_JOIN``). ``periods`` counts evaluations, each probe one. ``rec``: scratch, shape (3, N).
     """
     fp = _fixed_point(v_start, v_lo, v_hi, search, gait, rec)
     root, dx_root, d_root, res, lo, hi, used = fp.root, fp.dx, fp.derivative, fp.residual, fp.lo, fp.hi, fp.used
@@ -1977,12 +2010,25 @@ def monotone_attractor(v_start, v_lo, v_hi, search, gait, rec):
     # image lies past the probe: g(root - eps) >= Phi(lo) - (root - eps) for lo <= root - eps. The margin
     # of twice the noise tolerance leaves room for round-off in either map; the probe is then not run.
     margin = 2.0 * search.g_tol
+    # Where the cycle sticks (Phi(root) = root exactly, held at the ends of steps s and s + 1), a probe runs
+    # from its state at step s's end instead: a motion from r_s +- eps there that meets the cycle before the
+    # period ends leaves g_s = Phi_s - id at -+eps, so (g_s non-increasing, the flow from s to T
+    # non-decreasing) no cycle lies beyond that side and the edge at t = 0 is the root itself. The motion
+    # sticks again within a step where a period's probe from root +- eps runs until the cycle's stick.
+    s = _held_step(gait, rec) if res == 0.0 else -1
     below = lo <= root - eps and fp.phi_lo - (root - eps) > margin  # g > 0 just below the root: alpha is the root
+    if not below and s >= 0:
+        used += 1
+        below = _meets(rec[0, s] - eps, s + 1, gait, rec)
     if not below:
+        s = -1  # this probe rewrites the record
         vm, _, _, _ = _poincare_map(root - eps, gait, rec, _TRUE)
         used += 1
         below = vm - (root - eps) > search.g_tol
     above = hi >= root + eps and fp.phi_hi - (root + eps) < -margin
+    if not above and s >= 0:
+        used += 1
+        above = _meets(rec[0, s] + eps, s + 1, gait, rec)
     if not above:
         vp, _, _, _ = _poincare_map(root + eps, gait, rec, _TRUE)
         used += 1

@@ -104,6 +104,45 @@ def test_a_sticking_gait_from_rest_costs_three_maps_and_a_family_both_probes():
     assert (family.alpha, family.beta) == pytest.approx((-1.0, 1.0), abs=1e-6)
 
 
+@settings(max_examples=8, deadline=None)
+@given(seed=st.integers(0, 2**16), n_steps=st.sampled_from([128, 256, 512]))
+def test_a_probe_from_where_the_cycle_is_held_meets_it_within_a_step_and_agrees_with_a_period_probe(seed, n_steps):
+    """A sticking cycle's uniqueness probes start from its state where it is held (``_held_step``), ``width / 2``
+    to either side, and meet it at the next step's end. Each certificate agrees with the probe a whole period
+    from t = 0 would give: g = Phi - id beyond the tolerance at ``alpha -+ width / 2``, on the side that bounds
+    the attractor."""
+    from crawler_env.gaits import DiscreteGaitSpace
+
+    space = DiscreteGaitSpace()
+    sampled = space.sample(np.random.default_rng(seed).uniform(-1.0, 1.0, (6, space.dim)), n_steps=n_steps)
+    found = ce.limit_cycles(sampled)
+    tables = K.build_tables(sampled.raw())
+    tol = ce.Tolerances()
+    checked = 0
+    for g in range(sampled.n_gaits):
+        if not (found.unique[g] and found.derivative[g] == 0.0):
+            continue
+        gait = K.gait_of(tables, g)
+        rec = np.empty((3, n_steps))
+        K._run(found.alpha[g], 1, gait, rec, K.MODE_RECORD)
+        assert rec[0, -1] == found.alpha[g]  # the cycle, exactly: its contacts stick
+        held = K._held_step(gait, rec)  # -1 where no step's end and the next's both hold it: the period probes run
+        assert -1 <= held < n_steps - 1
+        scale = float(sampled.velocity_scale[g])
+        eps = 0.5 * tol.width * scale
+        for side in (-1.0, 1.0):
+            if held >= 0:
+                assert K._meets(rec[0, held] + side * eps, held + 1, gait, rec)
+                one = np.empty((3, n_steps))
+                K._periods(rec[0, held] + side * eps, 1, gait, one, K.MODE_RECORD, None, gait.general, held + 1)
+                assert one[0, held + 1] == rec[0, held + 1]  # held again at the next step's end
+            start = found.alpha[g] + side * eps
+            image = ce.poincare(sampled.select(np.array([g])), np.array([start])).v_end[0]
+            assert side * (image - start) < -tol.noise * scale
+        checked += held >= 0
+    assert checked >= 2  # most default gaits are held at two step ends in a row
+
+
 @settings(max_examples=12, deadline=None)
 @given(a=st.floats(0.3, 3.0), period=st.floats(0.05, 1.0), start=st.floats(1.5, 15.0), below=st.booleans())
 def test_a_family_is_found_whole_from_any_start_beside_it(a, period, start, below):
