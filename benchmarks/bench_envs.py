@@ -19,7 +19,7 @@ import argparse
 
 import gymnasium as gym
 import numpy as np
-from timing import best_of, interleaved, round_ratios, uncached  # benchmarks/timing.py (the script's folder is on sys.path)
+from timing import best_of, interleaved, require_chain_block, round_ratios, uncached  # benchmarks/timing.py (on sys.path)
 
 import crawler_env as ce  # registers the ids
 import crawler_env.gaits
@@ -51,6 +51,7 @@ def main() -> None:
     object.__setattr__(ordinary.unwrapped.task.space, "solve_certified", lambda *args: None)  # its gaits the ordinary way
     crawler_env.gaits.COMPILE_AFTER = 0
     env.step(acts[0][0])  # the one call compiled (or loaded from the cache)
+    require_chain_block()
     env.reset()
     envs = [gym.make("crawler_env/DiscreteGait-v0") for _ in range(n)]
     for i, e in enumerate(envs):

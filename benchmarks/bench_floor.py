@@ -34,7 +34,7 @@ import time
 import numba
 import numpy as np
 from numba import njit
-from timing import interleaved, round_ratios, uncached  # benchmarks/timing.py (the script's folder is on sys.path)
+from timing import interleaved, require_chain_block, round_ratios, uncached  # benchmarks/timing.py (on sys.path)
 
 import crawler_env as ce
 import crawler_env.gaits
@@ -153,6 +153,7 @@ def main() -> None:
     ce.limit_cycles(sampled.select(np.arange(4)), args.steps)
     crawler_env.gaits.COMPILE_AFTER = 0  # the task's gaits in compiled code throughout from the first call
     task.solve(actions[:4])
+    require_chain_block()
     all_threads = numba.get_num_threads()
     G = args.gaits
 

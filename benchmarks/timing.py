@@ -1,4 +1,5 @@
-"""Shared by the benchmarks: best-of-N process time, and a batch without what it cached."""
+"""Shared by the benchmarks: best-of-N process time, rounds of several calls, a batch without what it cached, and
+the check that a task's gaits took the compiled chain block."""
 
 from __future__ import annotations
 
@@ -7,6 +8,7 @@ import statistics
 import time
 from functools import cached_property
 
+import crawler_env.gaits
 from crawler_env.sampled import SampledCrawler
 
 CACHED = tuple(name for name, attr in vars(SampledCrawler).items() if isinstance(attr, cached_property))
@@ -52,3 +54,10 @@ def round_ratios(times: dict, num: str, den: str) -> str:
     other or a few calls apart, in the same phase of the VM), as "median [lowest-highest] over N rounds"."""
     r = sorted(a / b for a, b in zip(times[num], times[den]))
     return f"{statistics.median(r):.2f}x [{r[0]:.2f}-{r[-1]:.2f}] over {len(r)} rounds"
+
+
+def require_chain_block() -> None:
+    """Stop the benchmark unless a task's chain gaits have taken the compiled chain block
+    (``gaits.solve_certified``): else its figures would be the ordinary path's."""
+    if not crawler_env.gaits._solve_chain_block.overloads:
+        raise SystemExit("the task's gaits did not take the compiled chain block (gaits.solve_certified)")

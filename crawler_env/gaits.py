@@ -456,16 +456,19 @@ _fused = {"solved": 0}
 def _compiled_fused(args: tuple, n_gaits: int) -> bool:
     """Whether ``solve_certified`` runs ``_solve_chain_block(*args)`` (args: its whole argument list) on a
     batch of ``n_gaits``. As every kernel (``tiers``): where it has machine code, in memory or in numba's cache
-    (which holds the search's too: nothing to compile); not while it has none and the process is within its
-    Python budget (the ordinary path then runs in Python, as it did). Beyond that budget, where it would have to
-    compile (3-5 s, once per install), only once this process has solved ``COMPILE_AFTER`` chain gaits the
-    ordinary way with the search compiled. (A rehearsal records the kernel instead: ``tiers.record``.)"""
-    if tiers.prefers_python(_solve_chain_block, args):
+    (which holds the search's too: nothing to compile); not while it has none and the ordinary search runs in
+    Python (within the process's budget: the ordinary path then runs in Python, as it did). Where it would have to
+    compile (3-5 s, once per install) and the ordinary search runs compiled (past the budget, or its machine code
+    in memory, as after a change to the kernels, whose cached search loads while this kernel's cache is stale),
+    only once this process has solved ``COMPILE_AFTER`` chain gaits that way. (A rehearsal records the kernel
+    instead: ``tiers.record``.)"""
+    # no argument types: only machine code in memory (or no budget) makes the search run compiled
+    search_in_python = tiers.prefers_python(K._attractor_block, ())
+    if search_in_python and tiers.prefers_python(_solve_chain_block, args):
         return False
     if _solve_chain_block.overloads or tiers.in_cache(_solve_chain_block, args):  # (the index read once: ``tiers``)
         return True
-    # no argument types: only machine code in memory (or no budget) makes the search run compiled
-    if tiers.prefers_python(K._attractor_block, ()):
+    if search_in_python:
         return False
     _fused["solved"] += n_gaits
     return _fused["solved"] > COMPILE_AFTER

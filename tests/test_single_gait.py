@@ -224,6 +224,11 @@ def test_the_kernel_compiles_only_after_many_gaits(monkeypatch):
     monkeypatch.setattr(tiers, "prefers_python", lambda kernel, args: kernel is K._attractor_block)
     monkeypatch.setattr(gaits, "_fused", {"solved": 0})
     assert [gaits._compiled_fused((), 2) for _ in range(3)] == [False] * 3  # the search in Python: so is the solve
+    # within the budget, but the ordinary search compiled (its cache current, this kernel's stale after a change to
+    # the kernels): the gaits solved that way count, or the process would never compile this kernel
+    monkeypatch.setattr(tiers, "prefers_python", lambda kernel, args: kernel is gaits._solve_chain_block)
+    monkeypatch.setattr(gaits, "_fused", {"solved": 0})
+    assert [gaits._compiled_fused((), 2) for _ in range(3)] == [False, True, True]
     monkeypatch.setattr(gaits, "_fused", {"solved": 0})
     monkeypatch.setattr(tiers, "in_cache", lambda kernel, args: True)
     assert gaits._compiled_fused((), 1)  # cached machine code (the search's with it) loads at once
