@@ -12,6 +12,12 @@ A batch of many chunks (``GaitTask.solve``) runs each chunk's whole pipeline (sa
 as one task on one thread instead (``run_tasks``): a chunk's arrays stay in the cache of the core that
 wrote them, and no thread waits at a barrier between its stages (measured: the pipeline scaled 1.5-1.7x
 on 2 cores with its kernels split, about 2x with its chunks split).
+
+The caller is one of the threads: it takes jobs (blocks, tasks) from the same list as the pool's workers,
+and a worker that has not started by the time the list is done is cancelled, not waited for. Waking a
+sleeping worker costs a VM tens to hundreds of microseconds, as much as a small batch's work (16 gaits,
+a vector env's step, a CMA-ES generation: measured 2 threads no faster than one with every block on the
+pool, ``benchmarks/RESULTS.md``).
 """
 
 from __future__ import annotations
@@ -20,6 +26,7 @@ import os
 import threading
 from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor, wait
+from typing import Any
 
 import numba
 
@@ -43,12 +50,46 @@ if hasattr(os, "register_at_fork"):
     os.register_at_fork(after_in_child=_forget_pools)
 
 
-def _executor(threads: int) -> ThreadPoolExecutor:
-    """The process's pool of ``threads`` workers, made on first use."""
+def _executor(workers: int) -> ThreadPoolExecutor:
+    """The process's pool of ``workers`` threads, made on first use."""
     with _lock:
-        if threads not in _pools:
-            _pools[threads] = ThreadPoolExecutor(threads, "crawler_env")
-        return _pools[threads]
+        if workers not in _pools:
+            _pools[workers] = ThreadPoolExecutor(workers, "crawler_env")
+        return _pools[workers]
+
+
+def _share(threads: int, jobs: int, job: Callable[[int], Any]) -> list:
+    """``[job(0), ..., job(jobs - 1)]`` on ``threads`` threads, the caller one of them: each takes the next
+    job not yet taken until none is left. Every job runs to its end (a failing one too) before the first
+    error in job order is raised; a worker that had not started when the caller found the list done is
+    cancelled (it would find nothing to do)."""
+    results: list = [None] * jobs
+    errors: dict[int, Exception] = {}
+    taken = [0]
+    claim = threading.Lock()
+
+    def work() -> None:
+        while True:
+            with claim:
+                j = taken[0]
+                if j >= jobs:
+                    return
+                taken[0] = j + 1
+            try:
+                results[j] = job(j)
+            except Exception as e:  # (the caller's KeyboardInterrupt goes up at once: below)
+                errors[j] = e
+
+    futures = [_executor(threads - 1).submit(work) for _ in range(threads - 1)]
+    try:
+        work()
+    finally:
+        with claim:
+            taken[0] = jobs  # after an interrupt of the caller, no worker starts another job
+        wait([f for f in futures if not f.cancel()])  # those running end their job; the others never start
+    if errors:
+        raise errors[min(errors)]
+    return results
 
 
 def run_blocks(kernel: Callable[..., None], n_rows: int, args: tuple, per_thread: int = 1, min_rows: int = 1) -> None:
@@ -76,11 +117,7 @@ def run_blocks(kernel: Callable[..., None], n_rows: int, args: tuple, per_thread
     if threads == 1 or blocks <= 1:
         kernel(0, n_rows, *args)
         return
-    pool = _executor(threads)
-    futures = [pool.submit(kernel, j * n_rows // blocks, (j + 1) * n_rows // blocks, *args) for j in range(blocks)]
-    wait(futures)  # every block ends before anything (an error included) goes back to the caller
-    for f in futures:
-        f.result()
+    _share(threads, blocks, lambda j: kernel(j * n_rows // blocks, (j + 1) * n_rows // blocks, *args))
 
 
 def task_rows(n_rows: int, chunk: int) -> list[tuple[int, int]]:
@@ -122,6 +159,4 @@ def run_tasks(task: Callable, items: Sequence) -> list:
     threads = numba.get_num_threads() if len(items) > 1 else 1
     if threads == 1 or getattr(_task, "inline", False):
         return [task(item) for item in items]
-    futures = [_executor(threads).submit(_inline, task, item) for item in items]
-    wait(futures)
-    return [f.result() for f in futures]
+    return _share(threads, len(items), lambda j: _inline(task, items[j]))

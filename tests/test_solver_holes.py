@@ -357,6 +357,47 @@ def test_a_block_that_raises_raises_in_the_caller():
     assert np.all(out == 1.0)  # every block ran to its end before the error came back
 
 
+def test_the_caller_takes_blocks_and_an_interrupt_stops_the_rest():
+    # the caller is one of the threads (a small batch's blocks need no worker woken first); Ctrl-C in the
+    # caller's block goes up once the blocks already running end, and no other block starts
+    import threading
+    import time
+
+    import numba
+
+    from crawler_env._threads import run_blocks
+
+    before = numba.get_num_threads()
+    ran = []
+
+    def kernel(start, stop, out):
+        ran.append((start, threading.current_thread() is threading.main_thread()))
+        time.sleep(0.02)  # (releases the GIL, as a nogil kernel does)
+        out[start:stop] += 1.0
+
+    def interrupted(start, stop, out):
+        ran.append(start)
+        if threading.current_thread() is threading.main_thread():
+            raise KeyboardInterrupt
+        time.sleep(0.05)
+
+    try:
+        numba.set_num_threads(min(2, numba.config.NUMBA_NUM_THREADS))
+        if numba.get_num_threads() < 2:
+            pytest.skip("one thread: blocks run on the caller")
+        out = np.zeros(80)
+        run_blocks(kernel, 80, (out,), per_thread=4)
+        assert np.all(out == 1.0)  # each of the 8 blocks once
+        assert sorted(start for start, _ in ran) == [0, 10, 20, 30, 40, 50, 60, 70]
+        assert any(caller for _, caller in ran) and not all(caller for _, caller in ran)  # both threads took blocks
+        ran.clear()
+        with pytest.raises(KeyboardInterrupt):
+            run_blocks(interrupted, 80, (out,), per_thread=4)
+        assert 1 <= len(ran) <= 3  # the caller's block and the worker's one in flight, of 8
+    finally:
+        numba.set_num_threads(before)
+
+
 def test_a_batch_of_many_chunks_gives_the_bits_of_one_thread():
     # past CHUNK gaits each chunk's pipeline runs whole on one thread (run_tasks): order and bits must not move,
     # nor a borderline verdict's re-check on a finer sampling
