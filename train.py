@@ -1,6 +1,6 @@
 """Train an agent to learn a crawler gait and check that it converges from every initial state.
 
-    python train.py                      # default: PPO on crawler_env/DiscreteGait-v0, a few minutes
+    python train.py                      # default: PPO on crawler_env/DiscreteGait-v0, about a minute on 2 cores
     python train.py --algo cma --timesteps 4096 --out runs/cma
     python train.py --env-kwargs '{"slope_range": [0, 0.05]}' --out runs/slope
     python train.py --env-kwargs '{"slope_range": [0, 0.2]}' --gait-library 32 --out runs/library
