@@ -16,9 +16,7 @@ import importlib
 import importlib.util
 import inspect
 import os
-import subprocess
 import sys
-import tempfile
 import time
 from pathlib import Path
 
@@ -28,6 +26,7 @@ os.environ.setdefault("NUMBA_NUM_THREADS", "1")
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 import numpy as np
+from timing import module_at  # benchmarks/timing.py (on sys.path)
 
 import crawler_env as ce
 from crawler_env import _kernels as new_kernels
@@ -42,18 +41,7 @@ NEW_RAW = SampledCrawler.raw
 
 def load_old(rev: str):
     """The kernels module of revision ``rev``, as ``crawler_env._kernels_old`` (its numba cache is its own file's)."""
-    show = ["git", "show", f"{rev}:crawler_env/_kernels.py"]
-    source = subprocess.run(show, cwd=ROOT, capture_output=True, text=True, check=True)
-    folder = Path(tempfile.gettempdir()) / "crawler_env_ab"
-    folder.mkdir(exist_ok=True)
-    path = folder / "_kernels_old.py"
-    if not path.exists() or path.read_text() != source.stdout:
-        path.write_text(source.stdout)
-    spec = importlib.util.spec_from_file_location("crawler_env._kernels_old", path)
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module
-    spec.loader.exec_module(module)
-    return _Adapted(module)
+    return _Adapted(module_at(rev, "_kernels"))
 
 
 class _Adapted:

@@ -14,10 +14,7 @@ must match bit for bit.
 from __future__ import annotations
 
 import argparse
-import importlib.util
-import subprocess
 import sys
-import tempfile
 import time
 from pathlib import Path
 
@@ -26,29 +23,11 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 import gymnasium as gym
 import numba
 import numpy as np
+import timing  # benchmarks/timing.py (on sys.path)
 
-import crawler_env as ce
 from crawler_env import _kernels, _threads, gaits, models, tasks
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-import timing  # noqa: E402
-
-ROOT = Path(ce.__file__).resolve().parent.parent
 SITES = {gaits: ("run_blocks",), _kernels: ("run_blocks",), models: ("run_blocks",), tasks: ("run_tasks", "task_rows")}
-
-
-def load_old(rev: str):
-    """``crawler_env/_threads.py`` of revision ``rev`` as the module ``crawler_env._threads_old``."""
-    show = ["git", "show", f"{rev}:crawler_env/_threads.py"]
-    source = subprocess.run(show, cwd=ROOT, capture_output=True, text=True, check=True).stdout
-    path = Path(tempfile.gettempdir()) / "crawler_env_ab" / "_threads_old.py"
-    path.parent.mkdir(exist_ok=True)
-    path.write_text(source)
-    spec = importlib.util.spec_from_file_location("crawler_env._threads_old", path)
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module
-    spec.loader.exec_module(module)
-    return module
 
 
 def use(pool) -> None:
@@ -66,7 +45,7 @@ def main() -> None:
     args = parser.parse_args()
     from agents.baselines import CMAESBaseline
 
-    old = load_old(args.old)
+    old = timing.module_at(args.old, "_threads")
     task = gym.make("crawler_env/DiscreteGait-v0").unwrapped.task
     big = np.random.default_rng(1).uniform(-1, 1, (2048, task.space.dim))
     envs = gym.make_vec("crawler_env/DiscreteGait-v0", num_envs=16, vectorization_mode="vector_entry_point")

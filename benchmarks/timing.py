@@ -1,12 +1,18 @@
-"""Shared by the benchmarks: best-of-N process time, rounds of several calls, a batch without what it cached, and
-the check that a task's gaits took the compiled chain block."""
+"""Shared by the benchmarks: best-of-N process time, rounds of several calls, a batch without what it cached,
+the check that a task's gaits took the compiled chain block, and a module of another revision (for A/B runs)."""
 
 from __future__ import annotations
 
 import copy
+import importlib.util
 import statistics
+import subprocess
+import sys
+import tempfile
 import time
 from functools import cached_property
+from pathlib import Path
+from types import ModuleType
 
 import crawler_env.gaits
 from crawler_env.sampled import SampledCrawler
@@ -61,3 +67,21 @@ def require_chain_block() -> None:
     (``gaits.solve_certified``): else its figures would be the ordinary path's."""
     if not crawler_env.gaits._solve_chain_block.overloads:
         raise SystemExit("the task's gaits did not take the compiled chain block (gaits.solve_certified)")
+
+
+def module_at(rev: str, name: str) -> ModuleType:
+    """``crawler_env/<name>.py`` of git revision ``rev`` (of the benchmarks' own tree), loaded beside this tree's
+    as the module ``crawler_env.<name>_old``. Its source goes to a temporary folder, rewritten only where it
+    changed: numba's cache of the file then stays valid from one run to the next."""
+    show = ["git", "show", f"{rev}:crawler_env/{name}.py"]
+    source = subprocess.run(show, cwd=Path(__file__).resolve().parent.parent, capture_output=True, text=True, check=True)
+    folder = Path(tempfile.gettempdir()) / "crawler_env_ab"
+    folder.mkdir(exist_ok=True)
+    path = folder / f"{name}_old.py"
+    if not path.exists() or path.read_text() != source.stdout:
+        path.write_text(source.stdout)
+    spec = importlib.util.spec_from_file_location(f"crawler_env.{name}_old", path)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module
+    spec.loader.exec_module(module)
+    return module
